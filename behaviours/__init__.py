@@ -1,0 +1,3 @@
+"""Skills and the py_trees leaves that expose them, one module per skill family.
+
+Importing this package registers every leaf it defines (see `shelterbot.engine.registry`)."""

@@ -1,0 +1,172 @@
+"""The tick loop: ticks the mission's tree at a fixed rate on the HAL's clock, switches to the
+fallback mission when the primary says so, and stops cleanly on every exit path."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import py_trees
+
+from ..hal.base import Hal
+from .blackboard import Blackboard
+from .builder import BuiltTree, build_tree
+from .loader import Mission
+from .registry import RunContext, Status
+from .trace import Trace
+
+
+@dataclass
+class RunResult:
+    """How a run ended. `outcome` is success, failure, round_end or stopped."""
+
+    outcome: str
+    reason: str
+    ticks: int
+    time_s: float
+    mission: str
+    switched_at_s: float | None = None
+    blackboard: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def succeeded(self) -> bool:
+        return self.outcome == "success"
+
+
+class Engine:
+    """Runs one mission (and its fallback chain) against a HAL."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        hal: Hal,
+        trace: Trace | None = None,
+        rate_hz: float = 10.0,
+        seed: int = 0,
+        duration_s: float | None = None,
+    ):
+        if rate_hz <= 0:
+            raise ValueError("the tick rate must be positive")
+        self.primary = mission
+        self.hal = hal
+        self.trace = trace
+        self.period = 1.0 / rate_hz
+        self.rng = np.random.default_rng(seed)
+        self.duration = duration_s if duration_s is not None else mission.round.duration_s
+        self._stop_reason: str | None = None
+        self.mission = mission
+        self.built: BuiltTree | None = None
+        self.board: Blackboard | None = None
+        self.ctx: RunContext | None = None
+
+    def request_stop(self, reason: str = "stop requested") -> None:
+        """Ask the loop to stop after the current tick (safe to call from a signal handler)."""
+        self._stop_reason = reason
+
+    @contextlib.contextmanager
+    def signals(self) -> Iterator[None]:
+        """While inside, SIGINT and SIGTERM stop the run cleanly instead of killing it."""
+
+        def handler(signum: int, _frame: Any) -> None:
+            self.request_stop(signal.Signals(signum).name)
+
+        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
+
+    def _start(self, mission: Mission, t: float, tick: int, carried: dict[str, Any]) -> None:
+        self.mission = mission
+        self.board = Blackboard(mission.keys.values())
+        for key, value in carried.items():
+            decl = self.board.decls.get(key)
+            if decl is not None and not decl.builtin:
+                self.board.set(key, value)
+        self.ctx = RunContext(self.board, self.hal.clock, self.hal, self.trace, self.rng, mission.params)
+        self.built = build_tree(mission.tree, self.ctx)
+        self.built.root.setup_with_descendants()
+        if self.trace is not None:
+            self.trace.tree(t, mission.name, self.built)
+            self.trace.event(t, tick, "start", mission=mission.name, file=mission.display)
+
+    def run(self) -> RunResult:
+        clock = self.hal.clock
+        t0 = clock.now()
+        tick = 0
+        outcome, reason, switched = "stopped", "", None
+        self._start(self.primary, 0.0, 0, {})
+        try:
+            while True:
+                elapsed = clock.now() - t0
+                if self._stop_reason is not None:
+                    outcome, reason = "stopped", self._stop_reason
+                    break
+                if elapsed >= self.duration - 1e-9:
+                    outcome, reason = "round_end", f"the round's {self.duration:g} s are over"
+                    break
+                assert self.board is not None and self.built is not None
+                values = self.board.values
+                remaining = self.duration - elapsed
+                self.board.set("tick", tick)
+                self.board.set("round_elapsed_s", elapsed)
+                self.board.set("round_remaining_s", remaining)
+                self.board.set("deploy_due", remaining <= self.mission.round.deploy_before_end_s)
+                self.built.root.tick_once()
+                if self.trace is not None:
+                    self.trace.tick(elapsed, tick, self.built, self.board.take_changes(), self.board.decls)
+                status = self.built.root.status
+                fb = self.mission.fallback
+                if fb is not None and self._should_switch(fb, status, values):
+                    why = "root failed" if status == Status.FAILURE else f"condition '{fb.when.text}' held"
+                    self._halt()
+                    carried = self.board.carried()
+                    if self.trace is not None:
+                        self.trace.event(elapsed, tick, "switch", frm=self.mission.name,
+                                         to=fb.mission.name, why=why, carried=carried)
+                    switched = elapsed if switched is None else switched
+                    self._start(fb.mission, elapsed, tick, carried)
+                elif status == Status.SUCCESS:
+                    outcome, reason = "success", "the mission's root succeeded"
+                    tick += 1
+                    break
+                elif status == Status.FAILURE:
+                    outcome, reason = "failure", "the mission's root failed"
+                    tick += 1
+                    break
+                tick += 1
+                clock.sleep_until(t0 + tick * self.period)
+        except BaseException as exc:
+            outcome, reason = "stopped", f"{type(exc).__name__}: {exc}"
+            raise
+        finally:
+            self._halt()
+            self.hal.stop_all()
+            elapsed = clock.now() - t0
+            if self.trace is not None:
+                self.trace.event(elapsed, tick, "stop", outcome=outcome, reason=reason)
+                self.trace.close()
+        return RunResult(outcome, reason, tick, elapsed, self.mission.name, switched,
+                         dict(self.board.values) if self.board else {})
+
+    def _should_switch(self, fb: Any, status: Status, values: dict[str, Any]) -> bool:
+        if status == Status.FAILURE and fb.on_failure:
+            return True
+        if fb.when is None:
+            return False
+        try:
+            return bool(fb.when(values))
+        except Exception as exc:
+            assert self.ctx is not None
+            self.ctx.log("error", f"fallback condition '{fb.when.text}': {type(exc).__name__}: {exc}")
+            return False
+
+    def _halt(self) -> None:
+        """Halt the tree: every running node gets `terminate(INVALID)`."""
+        if self.built is not None and self.built.root.status == Status.RUNNING:
+            self.built.root.stop(py_trees.common.Status.INVALID)

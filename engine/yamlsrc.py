@@ -1,0 +1,236 @@
+"""Safe YAML reading that remembers where every value came from.
+
+Mappings load as `LMap` and sequences as `LList`: plain dicts and lists that also carry the
+location of themselves, of each key and of each value, so any later check can point at the exact
+line and column. Only the YAML core types are built; a tag such as ``!!python/object`` is refused.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import Diagnostic, Location, UserError
+
+MAX_FILE_BYTES = 4 * 1024 * 1024
+MAX_NODES = 200_000  # after alias expansion; stops "billion laughs" files
+
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_CORE_TAGS = {
+    "tag:yaml.org,2002:" + t
+    for t in ("map", "seq", "str", "int", "float", "bool", "null", "timestamp", "binary", "merge")
+}
+
+
+class LMap(dict):
+    """A dict that knows where it, its keys and its values stand in the source."""
+
+    loc: Location
+    key_loc: dict[str, Location]
+    val_loc: dict[str, Location]
+
+
+class LList(list):
+    """A list that knows where it and each item stand in the source."""
+
+    loc: Location
+    item_loc: list[Location]
+
+
+def loc_of(container: Any, key: Any, default: Location) -> Location:
+    """The location of `container[key]`, or of the container, or `default`."""
+    if isinstance(container, LMap):
+        return container.val_loc.get(key, container.loc)
+    if isinstance(container, LList):
+        if isinstance(key, int) and 0 <= key < len(container.item_loc):
+            return container.item_loc[key]
+        return container.loc
+    return default
+
+
+def key_loc_of(container: Any, key: Any, default: Location) -> Location:
+    if isinstance(container, LMap):
+        return container.key_loc.get(key, container.loc)
+    return loc_of(container, key, default)
+
+
+def location_of_path(root: Any, path: tuple, default: Location, key: bool = False) -> Location:
+    """Walk `path` (a pydantic error `loc`) from `root` and return the deepest known location."""
+    here: Any = root
+    best = getattr(root, "loc", default)
+    for i, step in enumerate(path):
+        last = i == len(path) - 1
+        if isinstance(here, dict | list):
+            try:
+                present = step in here if isinstance(here, dict) else 0 <= int(step) < len(here)
+            except (TypeError, ValueError):
+                present = False
+            if not present:
+                return best
+            best = key_loc_of(here, step, best) if (key and last) else loc_of(here, step, best)
+            here = here[step]
+        else:
+            return best
+    return best
+
+
+class _Converter:
+    def __init__(self, display: str, loader: Any):
+        self.display = display
+        self.loader = loader
+        self.errors: list[Diagnostic] = []
+        self.count = 0
+        self.active: set[int] = set()
+
+    def loc(self, node: yaml.Node) -> Location:
+        return Location(self.display, node.start_mark.line + 1, node.start_mark.column + 1)
+
+    def value_loc(self, node: yaml.Node) -> Location:
+        """Where a value's text starts: inside the quotes of a quoted scalar, so columns within it add up."""
+        loc = self.loc(node)
+        if isinstance(node, yaml.ScalarNode) and node.style in ("'", '"'):
+            return Location(loc.file, loc.line, loc.col + 1)
+        return loc
+
+    def fail(self, node: yaml.Node, kind: str, message: str, hint: str = "") -> None:
+        self.errors.append(Diagnostic(self.loc(node), kind, message, hint))
+
+    def check_tag(self, node: yaml.Node) -> bool:
+        if node.tag in _CORE_TAGS:
+            return True
+        self.fail(
+            node,
+            "yaml-tag",
+            f"YAML tag '{node.tag.replace('tag:yaml.org,2002:', '!!')}' is not allowed",
+            "mission and map files are plain data: remove the tag",
+        )
+        return False
+
+    def convert(self, node: yaml.Node) -> Any:
+        self.count += 1
+        if self.count > MAX_NODES:
+            if self.count == MAX_NODES + 1:
+                self.fail(node, "too-large", f"the file expands to more than {MAX_NODES} values")
+            return None
+        if not self.check_tag(node):
+            return None
+        if isinstance(node, yaml.ScalarNode):
+            try:
+                value = self.loader.construct_object(node, deep=True)
+            except yaml.YAMLError as exc:
+                self.fail(node, "yaml-value", f"bad YAML value: {getattr(exc, 'problem', exc)}")
+                return None
+            if isinstance(value, bytes):
+                self.fail(node, "yaml-value", "binary values are not allowed")
+                return None
+            return value
+        if id(node) in self.active:
+            self.fail(node, "yaml-alias", "an alias refers to a node that contains it")
+            return None
+        self.active.add(id(node))
+        try:
+            if isinstance(node, yaml.SequenceNode):
+                return self._sequence(node)
+            return self._mapping(node)
+        finally:
+            self.active.discard(id(node))
+
+    def _sequence(self, node: yaml.SequenceNode) -> LList:
+        out = LList()
+        out.loc = self.loc(node)
+        out.item_loc = []
+        for item in node.value:
+            out.append(self.convert(item))
+            out.item_loc.append(self.value_loc(item))
+        return out
+
+    def _mapping(self, node: yaml.MappingNode) -> LMap:
+        try:
+            self.loader.flatten_mapping(node)  # applies `<<:` merge keys
+        except yaml.YAMLError as exc:
+            self.fail(node, "yaml-merge", f"bad merge key: {getattr(exc, 'problem', exc)}")
+        out = LMap()
+        out.loc = self.loc(node)
+        out.key_loc = {}
+        out.val_loc = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                self.fail(key_node, "yaml-key", "mapping keys must be plain names")
+                continue
+            key = self.convert(key_node)
+            if not isinstance(key, str | int | float | bool) or key is None:
+                self.fail(key_node, "yaml-key", "mapping keys must be plain names")
+                continue
+            key = str(key) if not isinstance(key, str) else key
+            if key in out:
+                first = out.key_loc[key]
+                self.fail(
+                    key_node,
+                    "duplicate-key",
+                    f"key '{key}' appears twice in this mapping",
+                    f"the first one is at line {first.line}, column {first.col}",
+                )
+                continue
+            out[key] = self.convert(value_node)
+            out.key_loc[key] = self.loc(key_node)
+            out.val_loc[key] = self.value_loc(value_node)
+        return out
+
+
+def read_text(path: Path, display: str, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """Read a user's file, refusing huge or undecodable ones with a clear message."""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise UserError.single(display, "file", f"cannot read the file: {exc.strerror}") from None
+    if size > max_bytes:
+        raise UserError.single(
+            display,
+            "too-large",
+            f"the file is {size / 1e6:.1f} MB; files of at most {max_bytes / 1e6:.0f} MB are read",
+            "split it into smaller files with include:",
+        )
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise UserError.single(display, "encoding", f"the file is not UTF-8 text ({exc.reason})") from None
+    except OSError as exc:
+        raise UserError.single(display, "file", f"cannot read the file: {exc.strerror}") from None
+
+
+def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
+    """Parse YAML text into located values; returns the data and every problem found."""
+    loader = _Loader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
+            problem = exc.problem or "syntax error"
+            if exc.context:
+                problem = f"{problem} ({exc.context})"
+            return None, [
+                Diagnostic(
+                    Location(display, line, col),
+                    "yaml-syntax",
+                    f"YAML syntax error: {problem}",
+                    "check the indentation and quoting around here",
+                )
+            ]
+        except yaml.YAMLError as exc:
+            return None, [Diagnostic(Location(display, 1, 1), "yaml-syntax", f"YAML error: {exc}")]
+        if node is None:
+            return None, []
+        conv = _Converter(display, loader)
+        data = conv.convert(node)
+        return data, conv.errors
+    finally:
+        loader.dispose()
+
+
+def load_yaml_file(path: Path, display: str | None = None) -> tuple[Any, list[Diagnostic]]:
+    display = display or str(path)
+    return load_yaml_text(read_text(path, display), display)

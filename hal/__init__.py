@@ -1,0 +1,1 @@
+"""The hardware abstraction layer: typed device interfaces, robot profiles, and their backends."""

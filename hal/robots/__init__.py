@@ -1,0 +1,1 @@
+"""Bundled robot profiles (YAML package data)."""

@@ -1,0 +1,1 @@
+"""Maps: the map model, file formats, occupancy grid and ray casting."""

@@ -1,0 +1,1 @@
+"""Bundled mission files (YAML package data)."""

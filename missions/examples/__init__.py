@@ -1,0 +1,1 @@
+"""Example missions (YAML package data)."""

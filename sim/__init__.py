@@ -1,0 +1,1 @@
+"""The headless simulation of the challenge."""

@@ -1,0 +1,1 @@
+"""The `shelterbot` command line and the tools behind it."""
