@@ -58,12 +58,16 @@ def default_for(type_name: str) -> Any:
 
 def readable_as(key_type: str, port_type: str) -> bool:
     """Can a leaf that expects `port_type` read a key declared as `key_type`?"""
-    return key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("int", "float")
+    return (
+        key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("int", "float")
+    )
 
 
 def writable_as(key_type: str, port_type: str) -> bool:
     """Can a leaf that writes `port_type` write into a key declared as `key_type`?"""
-    return key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("float", "int")
+    return (
+        key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("float", "int")
+    )
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,13 @@ BUILTIN_KEYS = (
     KeyDecl("tick", "int", 0, "ticks since the round started", builtin=True),
     KeyDecl("round_elapsed_s", "float", 0.0, "seconds since the round started", builtin=True),
     KeyDecl("round_remaining_s", "float", 0.0, "seconds left in the round", builtin=True),
-    KeyDecl("deploy_due", "bool", False, "the round's deploy time has come: release whatever is held", builtin=True),
+    KeyDecl(
+        "deploy_due",
+        "bool",
+        False,
+        "the round's deploy time has come: release whatever is held",
+        builtin=True,
+    ),
 )
 
 
@@ -97,9 +107,7 @@ class Blackboard:
         self.changed: set[str] = set()
         for decl in (*BUILTIN_KEYS, *decls):
             self.decls[decl.name] = decl
-            self.values[decl.name] = (
-                default_for(decl.type) if decl.default is None else _copy(decl.default)
-            )
+            self.values[decl.name] = default_for(decl.type) if decl.default is None else _copy(decl.default)
         self.changed = set(self.values)
 
     def get(self, key: str) -> Any:

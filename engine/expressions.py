@@ -106,7 +106,7 @@ class _Checker(ast.NodeTransformer):
         dotted = _dotted(node)
         if dotted is None or dotted[0] not in ("params", "args") or dotted[1].startswith("_"):
             self.refuse(node, "attribute access", "only params.NAME and args.NAME may use a dot")
-        kind, value = self._resolve(node, dotted[1], dotted[0])
+        _kind, value = self._resolve(node, dotted[1], dotted[0])
         return ast.copy_location(ast.Constant(value), node)
 
     def visit_Name(self, node: ast.Name) -> ast.AST:

@@ -7,10 +7,11 @@ py_trees behaviours. Nothing here touches the HAL.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +98,7 @@ class _Scope:
     file: str
     args: dict[str, Any] | None = None
     arg_specs: dict[str, ParamSpec] | None = None
-    remap: Callable[[str], str] = staticmethod(lambda k: k)  # type: ignore[assignment]
+    remap: Callable[[str], str] = str  # key inside the subtree -> key of the mission (identity at top)
     stack: tuple[str, ...] = ()
 
 
@@ -142,7 +143,9 @@ def load_mission(
             )
     unique = list(dict.fromkeys(diagnostics))
     if unique or mission is None:
-        raise UserError(unique or [Diagnostic(Location(str(path), 1, 1), "invalid", "the mission is invalid")])
+        raise UserError(
+            unique or [Diagnostic(Location(str(path), 1, 1), "invalid", "the mission is invalid")]
+        )
     return mission
 
 
@@ -154,7 +157,7 @@ def _all_params(mission: Mission | None) -> list[str]:
     return names
 
 
-@lru_cache(maxsize=None)
+@cache
 def _adapter(model: type[BaseModel], name: str) -> TypeAdapter:
     return TypeAdapter(model.model_fields[name].annotation)
 
@@ -199,7 +202,12 @@ class _Loader:
                 self.error(where, "missing-field", f"{what} needs '{name}'")
             elif kind == "extra_forbidden":
                 where = location_of_path(data, loc, start, key=True)
-                self.error(where, "unknown-field", f"{what} has no field '{name}'", did_you_mean(name, fields or _FIELD_NAMES))
+                self.error(
+                    where,
+                    "unknown-field",
+                    f"{what} has no field '{name}'",
+                    did_you_mean(name, fields or _FIELD_NAMES),
+                )
             else:
                 where = location_of_path(data, loc, start)
                 dotted = ".".join(str(p) for p in loc if not _is_variant(p))
@@ -281,7 +289,9 @@ class _Loader:
         except UserError as exc:
             loc = loc_of(data, "robot", data.loc) if not self.robot_override else Location(COMMAND_LINE, 1, 1)
             for d in exc.diagnostics:
-                self.error(loc if d.location.file in ("<robot>", name) else d.location, d.kind, d.message, d.hint)
+                self.error(
+                    loc if d.location.file in ("<robot>", name) else d.location, d.kind, d.message, d.hint
+                )
 
     def declare_keys(self, raw: Any, specs: dict[str, KeySpec], display: str) -> None:
         for name, spec in specs.items():
@@ -294,7 +304,11 @@ class _Loader:
                 self.error(where, "duplicate-key-decl", f"'{name}' is a built-in blackboard key")
                 continue
             if known is not None and known.type != spec.type:
-                self.error(where, "duplicate-key-decl", f"'{name}' is declared again as {spec.type}, was {known.type}")
+                self.error(
+                    where,
+                    "duplicate-key-decl",
+                    f"'{name}' is declared again as {spec.type}, was {known.type}",
+                )
                 continue
             if spec.default is not None and not type_accepts(spec.type, spec.default):
                 dloc = loc_of(raw.get(name) if isinstance(raw, dict) else None, "default", where)
@@ -309,7 +323,9 @@ class _Loader:
             value = spec.default
             problem = check_param_value(spec, value)
             if problem:
-                self.error(loc_of(raw.get(name), "default", where), "bad-param", f"param '{name}': default {problem}")
+                self.error(
+                    loc_of(raw.get(name), "default", where), "bad-param", f"param '{name}': default {problem}"
+                )
             if name in self.overrides:
                 self.used_overrides.add(name)
                 parsed, problem = parse_param_text(spec, self.overrides[name])
@@ -328,7 +344,12 @@ class _Loader:
             if name in self.subtrees:
                 other = self.subtrees[name]
                 first = other.raw.loc if isinstance(other.raw, LMap) else Location(other.file, 1, 1)
-                self.error(where, "duplicate-name", f"subtree '{name}' is defined twice", f"the other one is at {first}")
+                self.error(
+                    where,
+                    "duplicate-name",
+                    f"subtree '{name}' is defined twice",
+                    f"the other one is at {first}",
+                )
                 continue
             if isinstance(body, LMap):
                 self.subtrees[name] = _Subtree(name, specs.get(name), body, display)
@@ -340,8 +361,12 @@ class _Loader:
             where = loc_of(raw, i, data.loc)
             target = (owner.parent / rel).resolve()
             if not target.is_relative_to(self.root):
-                self.error(where, "include-outside", f"include '{rel}' leaves the mission's folder {self.root}",
-                           "keep shared subtrees in the mission's folder or below it")
+                self.error(
+                    where,
+                    "include-outside",
+                    f"include '{rel}' leaves the mission's folder {self.root}",
+                    "keep shared subtrees in the mission's folder or below it",
+                )
                 continue
             if target in seen:
                 continue
@@ -349,7 +374,7 @@ class _Loader:
             if not target.exists():
                 self.error(where, "include-missing", f"included file '{rel}' does not exist")
                 continue
-            display = _display(owner.parent / rel)
+            display = os.path.normpath(owner.parent / rel)
             inc = self.read(target, display)
             if inc is None:
                 continue
@@ -365,17 +390,32 @@ class _Loader:
         where = loc_of(raw, "mission", data.loc)
         target = self.path.parent / spec.mission
         if not target.exists():
-            self.error(where, "missing-fallback", f"fallback mission '{spec.mission}' does not exist",
-                       f"looked for {target}")
+            self.error(
+                where,
+                "missing-fallback",
+                f"fallback mission '{spec.mission}' does not exist",
+                f"looked for {target}",
+            )
             return None
         if target.resolve() in {p.resolve() for p in (*self.chain, self.path)}:
-            self.error(where, "fallback-cycle", f"fallback '{spec.mission}' leads back to a mission already in the chain")
+            self.error(
+                where,
+                "fallback-cycle",
+                f"fallback '{spec.mission}' leads back to a mission already in the chain",
+            )
             return None
         when = None
         if spec.when is not None:
             when = self.expression(spec.when, loc_of(raw, "when", where), scope)
-        sub = _Loader(target, self.overrides, self.robot_override, self.errors, self.used_overrides,
-                      (*self.chain, self.path)).load()
+        target = Path(os.path.normpath(target))
+        sub = _Loader(
+            target,
+            self.overrides,
+            self.robot_override,
+            self.errors,
+            self.used_overrides,
+            (*self.chain, self.path),
+        ).load()
         if sub is None:
             return None
         return Fallback(sub, when, spec.on_failure)
@@ -390,13 +430,22 @@ class _Loader:
             raw_value, loc = raw[kind], raw.key_loc[kind]
         elif isinstance(raw, LMap) and len(raw) > 1:
             kinds = [k for k in raw if k in NODE_FIELDS or k in self.leaf_kinds or k in SPECIAL_KINDS]
-            hint = (f"put '{', '.join(k for k in raw if k not in kinds)}' inside the '{kinds[0]}:' mapping"
-                    if len(kinds) == 1 else "write each node as its own list item")
-            self.error(raw.loc, "bad-node", f"a node is a mapping with one kind, found {', '.join(raw)}", hint)
+            hint = (
+                f"put '{', '.join(k for k in raw if k not in kinds)}' inside the '{kinds[0]}:' mapping"
+                if len(kinds) == 1
+                else "write each node as its own list item"
+            )
+            self.error(
+                raw.loc, "bad-node", f"a node is a mapping with one kind, found {', '.join(raw)}", hint
+            )
             return None
         else:
-            self.error(where, "bad-node", "expected a node: a mapping such as `sequence: {children: [...]}`",
-                       "a node is written `KIND: {fields}`; `shelterbot skills` lists the leaves")
+            self.error(
+                where,
+                "bad-node",
+                "expected a node: a mapping such as `sequence: {children: [...]}`",
+                "a node is written `KIND: {fields}`; `shelterbot skills` lists the leaves",
+            )
             return None
         if kind in COMPOSITES or kind in DECORATORS:
             return self.branch(kind, raw_value, loc, scope)
@@ -416,8 +465,12 @@ class _Loader:
 
     def fields(self, kind: str, value: Any, loc: Location, scope: _Scope) -> tuple[LMap | None, dict | None]:
         if not isinstance(value, LMap):
-            self.error(loc, "bad-node", f"'{kind}' takes a mapping of fields",
-                       f"fields of {kind}: {', '.join(NODE_FIELDS[kind].model_fields)}")
+            self.error(
+                loc,
+                "bad-node",
+                f"'{kind}' takes a mapping of fields",
+                f"fields of {kind}: {', '.join(NODE_FIELDS[kind].model_fields)}",
+            )
             return None, None
         value = self.substitute(value, scope, skip=("children", "child"))
         return value, self.validate(NODE_FIELDS[kind], value, f"'{kind}'")
@@ -449,8 +502,12 @@ class _Loader:
             names = {c.name for c in spec.children}
             for sel in model.selected:
                 if sel not in names:
-                    self.error(loc_of(value, "selected", loc), "unknown-child",
-                               f"parallel: no child named '{sel}'", did_you_mean(sel, names))
+                    self.error(
+                        loc_of(value, "selected", loc),
+                        "unknown-child",
+                        f"parallel: no child named '{sel}'",
+                        did_you_mean(sel, names),
+                    )
         return spec
 
     def condition(self, value: Any, raw: LMap, loc: Location, scope: _Scope) -> NodeSpec | None:
@@ -468,8 +525,12 @@ class _Loader:
 
     def assignment(self, value: Any, raw: LMap, loc: Location, scope: _Scope) -> NodeSpec | None:
         if not isinstance(value, LMap) or not value:
-            self.error(loc, "bad-node", "'set' takes a mapping of blackboard keys to values",
-                       "for example `set: {blocks_stored: 0, count: {expr: count + 1}}`")
+            self.error(
+                loc,
+                "bad-node",
+                "'set' takes a mapping of blackboard keys to values",
+                "for example `set: {blocks_stored: 0, count: {expr: count + 1}}`",
+            )
             return None
         value = self.substitute(value, scope)
         assignments, ok = [], True
@@ -478,8 +539,12 @@ class _Loader:
             kloc = value.key_loc[name]
             decl = self.keys.get(key)
             if decl is None:
-                self.error(kloc, "undeclared-key", f"set: blackboard key '{key}' is not declared",
-                           did_you_mean(key, self.keys) or "declare it under blackboard:")
+                self.error(
+                    kloc,
+                    "undeclared-key",
+                    f"set: blackboard key '{key}' is not declared",
+                    did_you_mean(key, self.keys) or "declare it under blackboard:",
+                )
                 ok = False
                 continue
             if decl.builtin:
@@ -491,8 +556,11 @@ class _Loader:
                 ok = ok and expression is not None
                 assignments.append((key, expression))
             elif not type_accepts(decl.type, item):
-                self.error(loc_of(value, name, kloc), "key-type",
-                           f"set: '{key}' is declared {decl.type}, got {item!r}")
+                self.error(
+                    loc_of(value, name, kloc),
+                    "key-type",
+                    f"set: '{key}' is declared {decl.type}, got {item!r}",
+                )
                 ok = False
             else:
                 assignments.append((key, float(item) if decl.type == "float" else item))
@@ -529,38 +597,54 @@ class _Loader:
             remap, ok = {}, False
         for port in remap:
             if port not in ports:
-                self.error(key_loc_of(remap, port, loc), "unknown-port",
-                           f"leaf '{kind}' has no port '{port}'",
-                           did_you_mean(port, ports) or f"ports: {', '.join(ports) or 'none'}")
+                self.error(
+                    key_loc_of(remap, port, loc),
+                    "unknown-port",
+                    f"leaf '{kind}' has no port '{port}'",
+                    did_you_mean(port, ports) or f"ports: {', '.join(ports) or 'none'}",
+                )
                 ok = False
         keys = {port: scope.remap(str(remap.get(port, port))) for port in ports}
         for port, key in keys.items():
             decl = self.keys.get(key)
             if decl is None:
-                self.error(loc, "undeclared-key",
-                           f"leaf '{kind}' uses blackboard key '{key}', which is not declared",
-                           did_you_mean(key, self.keys) or f"declare it under blackboard: as "
-                           f"{cls.writes.get(port) or cls.reads.get(port)}")
+                self.error(
+                    loc,
+                    "undeclared-key",
+                    f"leaf '{kind}' uses blackboard key '{key}', which is not declared",
+                    did_you_mean(key, self.keys)
+                    or f"declare it under blackboard: as {cls.writes.get(port) or cls.reads.get(port)}",
+                )
                 ok = False
                 continue
             if port in cls.reads and not readable_as(decl.type, cls.reads[port]):
-                self.error(loc, "key-type", f"leaf '{kind}' reads '{key}' as {cls.reads[port]}, "
-                           f"but it is declared {decl.type}")
+                self.error(
+                    loc,
+                    "key-type",
+                    f"leaf '{kind}' reads '{key}' as {cls.reads[port]}, but it is declared {decl.type}",
+                )
                 ok = False
             if port in cls.writes:
                 if decl.builtin:
                     self.error(loc, "read-only-key", f"leaf '{kind}' writes built-in key '{key}'")
                     ok = False
                 elif not writable_as(decl.type, cls.writes[port]):
-                    self.error(loc, "key-type", f"leaf '{kind}' writes '{key}' as {cls.writes[port]}, "
-                               f"but it is declared {decl.type}")
+                    self.error(
+                        loc,
+                        "key-type",
+                        f"leaf '{kind}' writes '{key}' as {cls.writes[port]}, but it is declared {decl.type}",
+                    )
                     ok = False
         if self.profile is not None:
             missing = sorted(c for c in cls.capabilities if not self.profile.has(c))
             if missing:
-                self.error(loc, "capability", f"leaf '{kind}' needs {', '.join(missing)}, which robot "
-                           f"'{self.profile.name}' does not have",
-                           "pick a robot profile that has it (robot: / --robot), or another leaf")
+                self.error(
+                    loc,
+                    "capability",
+                    f"leaf '{kind}' needs {', '.join(missing)}, which robot "
+                    f"'{self.profile.name}' does not have",
+                    "pick a robot profile that has it (robot: / --robot), or another leaf",
+                )
                 ok = False
         if not ok:
             return None
@@ -574,18 +658,33 @@ class _Loader:
             if err["type"] == "missing":
                 info = fields.get(name)
                 unit = ""
-                if info is not None and isinstance(info.json_schema_extra, dict) and info.json_schema_extra.get("unit"):
+                if (
+                    info is not None
+                    and isinstance(info.json_schema_extra, dict)
+                    and info.json_schema_extra.get("unit")
+                ):
                     unit = f" in {info.json_schema_extra['unit']}"
-                self.error(loc, "missing-arg", f"leaf '{kind}' needs argument '{name}'",
-                           f"add {name}: <{_annotation(info)}{unit}>")
+                self.error(
+                    loc,
+                    "missing-arg",
+                    f"leaf '{kind}' needs argument '{name}'",
+                    f"add {name}: <{_annotation(info)}{unit}>",
+                )
             elif err["type"] == "extra_forbidden":
-                self.error(key_loc_of(data, name, loc), "unknown-arg", f"leaf '{kind}' has no argument '{name}'",
-                           did_you_mean(name, fields) or f"arguments: {', '.join(fields) or 'none'}")
+                self.error(
+                    key_loc_of(data, name, loc),
+                    "unknown-arg",
+                    f"leaf '{kind}' has no argument '{name}'",
+                    did_you_mean(name, fields) or f"arguments: {', '.join(fields) or 'none'}",
+                )
             else:
                 info = fields.get(name)
-                self.error(location_of_path(data, path, loc), "bad-arg",
-                           f"leaf '{kind}' argument '{name}': {err['msg']}",
-                           f"expected {_annotation(info)}" if info else "")
+                self.error(
+                    location_of_path(data, path, loc),
+                    "bad-arg",
+                    f"leaf '{kind}' argument '{name}': {err['msg']}",
+                    f"expected {_annotation(info)}" if info else "",
+                )
 
     def subtree_use(self, value: Any, raw: LMap, loc: Location, scope: _Scope) -> NodeSpec | None:
         if isinstance(value, str):
@@ -596,22 +695,32 @@ class _Loader:
         name = checked["use"]
         sub = self.subtrees.get(name)
         if sub is None:
-            self.error(loc_of(value, "use", loc), "unknown-subtree", f"no subtree named '{name}'",
-                       did_you_mean(name, self.subtrees) or "define it under subtrees: or include its file")
+            self.error(
+                loc_of(value, "use", loc),
+                "unknown-subtree",
+                f"no subtree named '{name}'",
+                did_you_mean(name, self.subtrees) or "define it under subtrees: or include its file",
+            )
             return None
         if name in scope.stack:
-            cycle = " -> ".join((*scope.stack[scope.stack.index(name):], name))
-            self.error(loc_of(value, "use", loc), "subtree-cycle", f"subtree cycle: {cycle}",
-                       "a subtree cannot use itself, directly or through others")
+            cycle = " -> ".join((*scope.stack[scope.stack.index(name) :], name))
+            self.error(
+                loc_of(value, "use", loc),
+                "subtree-cycle",
+                f"subtree cycle: {cycle}",
+                "a subtree cannot use itself, directly or through others",
+            )
             return None
-        child = self.expand(sub, checked.get("params") or {}, checked.get("remap") or {}, loc, scope,
-                            value.get("params"))
+        child = self.expand(
+            sub, checked.get("params") or {}, checked.get("remap") or {}, loc, scope, value.get("params")
+        )
         if child is None:
             return None
         return NodeSpec("subtree", checked.get("name") or name, loc, checked, children=[child])
 
-    def expand(self, sub: _Subtree, params: dict, remap: dict, loc: Location, scope: _Scope,
-               raw_params: Any = None) -> NodeSpec | None:
+    def expand(
+        self, sub: _Subtree, params: dict, remap: dict, loc: Location, scope: _Scope, raw_params: Any = None
+    ) -> NodeSpec | None:
         sub.used = True
         if sub.spec is None:
             self.validate(SubtreeSpec, sub.raw, f"subtree '{sub.name}'")
@@ -623,10 +732,13 @@ class _Loader:
             ploc = loc_of(raw_params, pname, loc)
             pspec = sub.spec.params.get(pname)
             if pspec is None:
-                self.error(key_loc_of(raw_params, pname, loc), "unknown-param",
-                           f"subtree '{sub.name}' has no parameter '{pname}'",
-                           did_you_mean(pname, sub.spec.params) or
-                           f"parameters: {', '.join(sub.spec.params) or 'none'}")
+                self.error(
+                    key_loc_of(raw_params, pname, loc),
+                    "unknown-param",
+                    f"subtree '{sub.name}' has no parameter '{pname}'",
+                    did_you_mean(pname, sub.spec.params)
+                    or f"parameters: {', '.join(sub.spec.params) or 'none'}",
+                )
                 ok = False
                 continue
             problem = check_param_value(pspec, pvalue)
@@ -658,23 +770,31 @@ class _Loader:
         def resolve(name: str, namespace: str | None) -> tuple[str, Any]:
             if namespace == "params":
                 if name not in self.params:
-                    raise ExpressionError(f"unknown parameter 'params.{name}'", 0, did_you_mean(name, self.params))
+                    raise ExpressionError(
+                        f"unknown parameter 'params.{name}'", 0, did_you_mean(name, self.params)
+                    )
                 return "const", self.params[name]
             if namespace == "args":
                 if scope.args is None or name not in scope.args:
-                    raise ExpressionError(f"unknown subtree parameter 'args.{name}'", 0,
-                                          did_you_mean(name, scope.args or {}))
+                    raise ExpressionError(
+                        f"unknown subtree parameter 'args.{name}'", 0, did_you_mean(name, scope.args or {})
+                    )
                 return "const", scope.args[name]
             key = scope.remap(name)
             if key not in self.keys:
-                raise ExpressionError(f"blackboard key '{key}' is not declared", 0,
-                                      did_you_mean(key, self.keys) or "declare it under blackboard:")
+                raise ExpressionError(
+                    f"blackboard key '{key}' is not declared",
+                    0,
+                    did_you_mean(key, self.keys) or "declare it under blackboard:",
+                )
             return "key", key
 
         try:
             return compile_expression(text, resolve)
         except ExpressionError as exc:
-            self.error(Location(loc.file, loc.line, loc.col + exc.offset), "bad-expression", exc.message, exc.hint)
+            self.error(
+                Location(loc.file, loc.line, loc.col + exc.offset), "bad-expression", exc.message, exc.hint
+            )
             return None
 
     def substitute(self, data: LMap, scope: _Scope, skip: tuple[str, ...] = ()) -> LMap:
@@ -703,8 +823,13 @@ class _Loader:
         table = self.params if namespace == "params" else (scope.args or {})
         if name not in table:
             where = "mission parameter" if namespace == "params" else "subtree parameter"
-            self.error(loc, "unknown-param", f"${{{namespace}.{name}}}: no {where} '{name}'",
-                       did_you_mean(name, table) or f"declare it under {'params' if namespace == 'params' else 'the subtree params'}:")
+            self.error(
+                loc,
+                "unknown-param",
+                f"${{{namespace}.{name}}}: no {where} '{name}'",
+                did_you_mean(name, table)
+                or f"declare it under {'params' if namespace == 'params' else 'the subtree params'}:",
+            )
             return None
         return table[name]
 
@@ -763,10 +888,3 @@ def _annotation(info: Any) -> str:
         return "value"
     ann = info.annotation
     return ann.__name__ if isinstance(ann, type) else str(ann).replace("typing.", "")
-
-
-def _display(path: Path) -> str:
-    try:
-        return str(path.resolve().relative_to(Path.cwd()))
-    except ValueError:
-        return str(path)

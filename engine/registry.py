@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 
 Status = py_trees.common.Status
 log = logging.getLogger("shelterbot")
+_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARNING, "error": logging.ERROR}
 
 
 class LeafArgs(BaseModel):
@@ -48,9 +49,10 @@ class RunContext:
     params: dict[str, Any] = field(default_factory=dict)
 
     def log(self, level: str, text: str, node: str = "") -> None:
-        getattr(log, level if level in ("debug", "info", "warning", "error") else "info")(text)
+        t = self.clock.now()
+        log.log(_LEVELS.get(level, logging.INFO), "%8.2f s  %s", t, text)
         if self.trace is not None:
-            self.trace.log(self.clock.now(), level, text, node)
+            self.trace.log(t, level, text, node)
 
     def leaf_error(self, node: py_trees.behaviour.Behaviour, exc: BaseException) -> None:
         """A leaf raised: it fails, the error goes into the trace, and the tree carries on."""

@@ -127,8 +127,15 @@ class Engine:
                     self._halt()
                     carried = self.board.carried()
                     if self.trace is not None:
-                        self.trace.event(elapsed, tick, "switch", frm=self.mission.name,
-                                         to=fb.mission.name, why=why, carried=carried)
+                        self.trace.event(
+                            elapsed,
+                            tick,
+                            "switch",
+                            frm=self.mission.name,
+                            to=fb.mission.name,
+                            why=why,
+                            carried=carried,
+                        )
                     switched = elapsed if switched is None else switched
                     self._start(fb.mission, elapsed, tick, carried)
                 elif status == Status.SUCCESS:
@@ -151,8 +158,15 @@ class Engine:
             if self.trace is not None:
                 self.trace.event(elapsed, tick, "stop", outcome=outcome, reason=reason)
                 self.trace.close()
-        return RunResult(outcome, reason, tick, elapsed, self.mission.name, switched,
-                         dict(self.board.values) if self.board else {})
+        return RunResult(
+            outcome,
+            reason,
+            tick,
+            elapsed,
+            self.mission.name,
+            switched,
+            dict(self.board.values) if self.board else {},
+        )
 
     def _should_switch(self, fb: Any, status: Status, values: dict[str, Any]) -> bool:
         if status == Status.FAILURE and fb.on_failure:

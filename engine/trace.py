@@ -34,7 +34,10 @@ FOXGLOVE_LOG_SCHEMA = {
     "title": "foxglove.Log",
     "type": "object",
     "properties": {
-        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+        "timestamp": {
+            "type": "object",
+            "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
+        },
         "level": {"type": "integer", "description": "1 debug, 2 info, 3 warning, 4 error, 5 fatal"},
         "message": {"type": "string"},
         "name": {"type": "string"},
@@ -83,7 +86,7 @@ class Trace:
     ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")  # noqa: SIM115  # closed by close(), on every exit path
+        self._file = open(self.path, "wb")  # closed by close(), on every exit path
         self._writer = Writer(self._file, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="shelterbot")
         if metadata:
@@ -242,7 +245,9 @@ def read_trace(path: str | Path) -> TraceData:
                     data.schemas[record.topic] = schemas.get(record.schema_id, "")
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id, str(record.channel_id))
-                    data.messages.setdefault(topic, []).append((record.log_time / 1e9, json.loads(record.data)))
+                    data.messages.setdefault(topic, []).append(
+                        (record.log_time / 1e9, json.loads(record.data))
+                    )
                 elif isinstance(record, Footer):
                     data.complete = True
         except (McapError, EOFError, ValueError, OSError) as exc:

@@ -41,9 +41,7 @@ class RobotProfile(BaseModel):
 
 def bundled_profiles() -> dict[str, Path]:
     folder = resources.files("shelterbot.hal.robots")
-    return {
-        Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith((".yaml", ".yml"))
-    }
+    return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith((".yaml", ".yml"))}
 
 
 def load_profile(name_or_path: str, relative_to: Path | None = None) -> RobotProfile:
@@ -58,7 +56,9 @@ def load_profile(name_or_path: str, relative_to: Path | None = None) -> RobotPro
         profiles = bundled_profiles()
         if name_or_path not in profiles:
             hint = did_you_mean(name_or_path, profiles) or f"bundled profiles: {', '.join(sorted(profiles))}"
-            raise UserError.single("<robot>", "unknown-robot", f"no robot profile named '{name_or_path}'", hint)
+            raise UserError.single(
+                "<robot>", "unknown-robot", f"no robot profile named '{name_or_path}'", hint
+            )
         path = profiles[name_or_path]
     data, errors = load_yaml_file(path)
     if errors:

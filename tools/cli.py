@@ -1,0 +1,282 @@
+"""The `shelterbot` command line."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from enum import StrEnum
+from importlib import resources
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..engine.errors import UserError, format_diagnostics
+
+app = typer.Typer(
+    name="shelterbot",
+    help="Behaviour-tree mission engine for the shelter-building robot.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
+app.add_typer(trace_app, name="trace")
+out = Console()
+err = Console(stderr=True)
+
+
+class Format(StrEnum):
+    text = "text"
+    json = "json"
+
+
+def bundled_mission(name: str) -> Path:
+    return Path(str(resources.files("shelterbot.missions").joinpath(name)))
+
+
+def _fail(exc: UserError, code: int = 2) -> typer.Exit:
+    print(format_diagnostics(exc.diagnostics), file=sys.stderr)
+    return typer.Exit(code)
+
+
+def _setup_logging(verbose: bool) -> None:
+    import logging
+
+    from rich.logging import RichHandler
+
+    handler = RichHandler(console=err, show_time=False, show_path=False, markup=False)
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO, handlers=[handler], format="%(message)s"
+    )
+
+
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="override a mission parameter: name=value", metavar="NAME=VALUE"),
+]
+
+
+@app.command()
+def validate(
+    files: Annotated[list[Path], typer.Argument(help="mission files to check")],
+    robot: Annotated[str | None, typer.Option(help="check against this robot profile instead")] = None,
+    fmt: Annotated[Format, typer.Option("--format", help="text (compiler style) or json")] = Format.text,
+    overrides: SetOption = None,
+) -> None:
+    """Check mission files: exit 0 when all are valid, 1 when any is not."""
+    from ..engine.loader import load_mission, parse_overrides
+
+    try:
+        sets = parse_overrides(overrides or [])
+    except UserError as exc:
+        raise _fail(exc) from None
+    results = []
+    for path in files:
+        try:
+            load_mission(path, sets, robot)
+            results.append({"file": str(path), "valid": True, "diagnostics": []})
+        except UserError as exc:
+            results.append({"file": str(path), "valid": False, "diagnostics": exc.diagnostics})
+    bad = [r for r in results if not r["valid"]]
+    if fmt == Format.json:
+        payload = [{**r, "diagnostics": [d.to_dict() for d in r["diagnostics"]]} for r in results]
+        print(json.dumps({"valid": not bad, "files": payload}, indent=2))
+    else:
+        for r in results:
+            if r["diagnostics"]:
+                print(format_diagnostics(r["diagnostics"]))
+        count = sum(len(r["diagnostics"]) for r in results)
+        summary = f"{len(files)} file(s) checked: " + (
+            f"{len(bad)} invalid, {count} error(s)" if bad else "all valid"
+        )
+        err.print(summary, markup=False, highlight=False)
+    raise typer.Exit(1 if bad else 0)
+
+
+@app.command()
+def skills(
+    fmt: Annotated[Format, typer.Option("--format", help="text or json")] = Format.text,
+) -> None:
+    """List every leaf a mission can use: arguments, units, blackboard keys and capabilities."""
+    from ..engine.registry import describe, leaves
+
+    entries = [describe(cls) for _, cls in sorted(leaves().items())]
+    if fmt == Format.json:
+        print(json.dumps(entries, indent=2, default=str))
+        return
+    for e in entries:
+        table = Table(
+            title=f"[bold]{e['name']}[/]  [dim]{e['category']}[/]",
+            title_justify="left",
+            caption=e["doc"].splitlines()[0] if e["doc"] else "",
+            caption_justify="left",
+            expand=False,
+        )
+        for col in ("argument", "type", "default", "unit", "description"):
+            table.add_column(col)
+        for a in e["args"]:
+            default = "[red]required[/]" if a["required"] else repr(a["default"])
+            desc = a["description"] + (f" {a['range']}" if a.get("range") else "")
+            table.add_row(a["name"], a["type"], default, a["unit"] or "", desc)
+        out.print(table)
+        extra = []
+        if e["reads"]:
+            extra.append("reads " + ", ".join(f"{k}:{v}" for k, v in e["reads"].items()))
+        if e["writes"]:
+            extra.append("writes " + ", ".join(f"{k}:{v}" for k, v in e["writes"].items()))
+        if e["capabilities"]:
+            extra.append("needs " + ", ".join(e["capabilities"]))
+        if extra:
+            out.print("  " + "; ".join(extra), highlight=False)
+        out.print()
+
+
+@app.command()
+def schema(
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="write the schema here")] = None,
+) -> None:
+    """Print (or write) the JSON Schema of mission files, for editors' YAML plugins."""
+    from ..engine.schema import mission_schema
+
+    text = json.dumps(mission_schema(), indent=2)
+    if output is None:
+        print(text)
+    else:
+        output.write_text(text + "\n", encoding="utf-8")
+        err.print(f"wrote {output}", highlight=False)
+
+
+@app.command()
+def render(
+    file: Annotated[Path, typer.Argument(help="mission file")],
+    output: Annotated[Path | None, typer.Option("-o", "--output", help=".txt .dot .svg .png or .pdf")] = None,
+    overrides: SetOption = None,
+) -> None:
+    """Draw a mission's tree: unicode text, or DOT / SVG / PNG by the output's extension."""
+    from ..engine.loader import load_mission, parse_overrides
+    from .render import render as draw
+
+    try:
+        text = draw(load_mission(file, parse_overrides(overrides or [])), output)
+    except UserError as exc:
+        raise _fail(exc) from None
+    if text is not None:
+        print(text)
+    else:
+        err.print(f"wrote {output}", highlight=False)
+
+
+@app.command()
+def run(
+    mission: Annotated[
+        Path | None, typer.Argument(help="mission file (default: the bundled example)")
+    ] = None,
+    hal: Annotated[str, typer.Option(help="backend: clock (built-in leaves only)")] = "clock",
+    realtime: Annotated[bool, typer.Option(help="tick on the wall clock instead of simulated time")] = False,
+    seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
+    duration: Annotated[
+        float | None, typer.Option(help="round length in seconds (default: the mission's)")
+    ] = None,
+    rate: Annotated[float, typer.Option(help="tick rate in Hz")] = 10.0,
+    trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
+    no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
+    overrides: SetOption = None,
+) -> None:
+    """Run a mission. Exit 0 when it succeeded, 1 when not, 2 on bad input, 130/143 on a signal."""
+    from ..engine.loader import load_mission, parse_overrides
+    from ..engine.runner import Engine
+    from ..engine.trace import Trace
+    from ..hal.base import clock_only_hal
+
+    path = mission or bundled_mission("examples/patrol.yaml")
+    try:
+        loaded = load_mission(path, parse_overrides(overrides or []))
+        if hal != "clock":
+            raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "available: clock")
+    except UserError as exc:
+        raise _fail(exc) from None
+    if not quiet:
+        _setup_logging(False)
+    backend = clock_only_hal(realtime)
+    trace_path = None
+    recorder = None
+    if not no_trace:
+        trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
+        recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal})
+    engine = Engine(loaded, backend, recorder, rate_hz=rate, seed=seed, duration_s=duration)
+    with engine.signals():
+        result = engine.run()
+    summary = {
+        "success": result.succeeded,
+        "outcome": result.outcome,
+        "reason": result.reason,
+        "mission": loaded.display,
+        "final_mission": result.mission,
+        "ticks": result.ticks,
+        "time_s": round(result.time_s, 3),
+        "fallback_switch_s": result.switched_at_s,
+        "seed": seed,
+        "trace": str(trace_path) if trace_path else None,
+    }
+    if as_json:
+        print(json.dumps(summary))
+    else:
+        colour = "green" if result.succeeded else "red"
+        out.print(f"[{colour}]{result.outcome}[/]: {result.reason}", highlight=False)
+        out.print(
+            f"  mission {result.mission}, {result.ticks} ticks, {result.time_s:.1f} s"
+            + (f", switched to the fallback at {result.switched_at_s:.1f} s" if result.switched_at_s else ""),
+            highlight=False,
+        )
+        if trace_path:
+            out.print(f"  trace {trace_path}", highlight=False)
+    if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
+        raise typer.Exit(128 + getattr(signal, result.reason).value)
+    raise typer.Exit(0 if result.succeeded else 1)
+
+
+@trace_app.command("info")
+def trace_info(file: Annotated[Path, typer.Argument(help="trace file (.mcap)")]) -> None:
+    """Summarise a trace: channels, ticks, events; says whether the file was closed properly."""
+    from ..engine.trace import TOPIC_STATUS, read_trace
+
+    if not file.exists():
+        raise _fail(UserError.single(str(file), "file", "no such trace file"))
+    data = read_trace(file)
+    table = Table("channel", "schema", "messages")
+    for topic, msgs in sorted(data.messages.items()):
+        table.add_row(topic, data.schemas.get(topic, ""), str(len(msgs)))
+    out.print(table)
+    ticks = [m["tick"] for _, m in data.topic(TOPIC_STATUS)]
+    out.print(f"ticks recorded up to {max(ticks) if ticks else 0}", highlight=False)
+    for e in data.events():
+        out.print(
+            f"  tick {e['tick']}: {e['event']} "
+            + json.dumps({k: v for k, v in e.items() if k not in ("tick", "event")}),
+            highlight=False,
+            markup=False,
+        )
+    if not data.complete:
+        out.print(
+            "[yellow]the trace was not closed properly (was the run killed?); "
+            f"read up to: {data.error or 'the end'}[/]"
+        )
+
+
+def main() -> None:
+    try:
+        app()
+    except UserError as exc:
+        print(format_diagnostics(exc.diagnostics), file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,106 @@
+"""Draw a mission tree: unicode text for terminals, DOT / SVG / PNG through py_trees and Graphviz."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import py_trees
+
+from ..engine.blackboard import Blackboard
+from ..engine.builder import build_tree
+from ..engine.errors import UserError
+from ..engine.expressions import Expression
+from ..engine.loader import Mission, NodeSpec
+from ..engine.registry import RunContext
+from ..hal.clock import SimClock
+
+_DETAIL = {
+    "timeout": lambda f: f"{f.seconds:g} s",
+    "retry": lambda f: f"{f.attempts} attempts",
+    "repeat": lambda f: "for ever" if f.times < 0 else f"{f.times} times",
+    "rate": lambda f: f"{f.hz:g} Hz",
+    "guard": lambda f: f"while {f.condition}",
+    "one_shot": lambda f: f.policy,
+    "parallel": lambda f: f"policy {f.policy}",
+    "sequence": lambda f: "memory" if f.memory else "reactive",
+    "selector": lambda f: "memory" if f.memory else "reactive",
+}
+
+
+def label(spec: NodeSpec) -> str:
+    """One line describing a node: its kind, its name when it has its own, its key settings."""
+    parts = [spec.kind]
+    if spec.name not in (spec.kind, getattr(spec.expression, "text", None)) and not spec.name.startswith(
+        "set "
+    ):
+        parts.append(f'"{spec.name}"')
+    if spec.kind in _DETAIL and spec.fields is not None:
+        parts.append(f"({_DETAIL[spec.kind](spec.fields)})")
+    elif spec.kind == "condition" and spec.expression is not None:
+        parts.append(spec.expression.text)
+    elif spec.kind == "set":
+        parts.append(", ".join(f"{k} = {_value_text(v)}" for k, v in spec.assignments))
+    elif spec.leaf is not None and spec.fields is not None:
+        given = spec.fields.model_dump(exclude_defaults=True)
+        if given:
+            parts.append(" ".join(f"{k}={v!r}" for k, v in given.items()))
+    return " ".join(parts)
+
+
+def _value_text(value: object) -> str:
+    return value.text if isinstance(value, Expression) else repr(value)
+
+
+def unicode_tree(spec: NodeSpec, statuses: list[str] | None = None) -> str:
+    """The tree as indented unicode text; with `statuses` (by pre-order id) each node shows one."""
+    marks = {"success": "✔", "failure": "✘", "running": "⟳", "invalid": "·"}
+    lines: list[str] = []
+    counter = [0]
+
+    def walk(node: NodeSpec, prefix: str, last: bool, top: bool) -> None:
+        index = counter[0]
+        counter[0] += 1
+        mark = f"{marks.get(statuses[index], '?')} " if statuses and index < len(statuses) else ""
+        branch = "" if top else ("└── " if last else "├── ")
+        lines.append(f"{prefix}{branch}{mark}{label(node)}")
+        child_prefix = prefix if top else prefix + ("    " if last else "│   ")
+        for i, child in enumerate(node.children):
+            walk(child, child_prefix, i == len(node.children) - 1, False)
+
+    walk(spec, "", True, True)
+    return "\n".join(lines)
+
+
+def dot_graph(mission: Mission):
+    """The tree as a pydot graph, drawn by py_trees from a tree built only for drawing."""
+    ctx = RunContext(Blackboard(mission.keys.values()), SimClock())
+    built = build_tree(mission.tree, ctx)
+    return py_trees.display.dot_tree(built.root)
+
+
+def render(mission: Mission, out: Path | None) -> str | None:
+    """Text to print when `out` is None; otherwise writes `out` by its extension."""
+    if out is None:
+        return unicode_tree(mission.tree)
+    suffix = out.suffix.lower()
+    if suffix in (".txt", ""):
+        out.write_text(unicode_tree(mission.tree) + "\n", encoding="utf-8")
+        return None
+    graph = dot_graph(mission)
+    if suffix in (".dot", ".gv"):
+        out.write_text(graph.to_string(), encoding="utf-8")
+        return None
+    if suffix in (".svg", ".png", ".pdf"):
+        if shutil.which("dot") is None:
+            raise UserError.single(
+                str(out),
+                "graphviz-missing",
+                f"writing {suffix} needs Graphviz's `dot` program, which is not installed",
+                "install it (Debian: apt-get install graphviz), or write .dot or .txt",
+            )
+        out.write_bytes(graph.create(format=suffix[1:]))
+        return None
+    raise UserError.single(
+        str(out), "bad-format", f"cannot render to '{suffix}'", "use .txt, .dot, .svg, .png or .pdf"
+    )
