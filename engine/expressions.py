@@ -131,7 +131,7 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
     try:
         tree = ast.parse(text.strip() if "\n" in text else text, mode="eval")
     except SyntaxError as exc:
-        offset = max((exc.offset or 1) - 1, 0)
+        offset = exc.offset - 1 if exc.offset else len(text.rstrip())  # 0: the text ended too soon
         raise ExpressionError(f"syntax error in condition: {exc.msg}", offset) from None
     checker = _Checker(resolve)
     body = checker.visit(tree).body

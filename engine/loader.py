@@ -141,12 +141,18 @@ def load_mission(
                     did_you_mean(name, _all_params(mission)) if mission else "",
                 )
             )
-    unique = list(dict.fromkeys(diagnostics))
+    unique = _without_cascades(list(dict.fromkeys(diagnostics)))
     if unique or mission is None:
         raise UserError(
             unique or [Diagnostic(Location(str(path), 1, 1), "invalid", "the mission is invalid")]
         )
     return mission
+
+
+def _without_cascades(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
+    """Drop schema complaints about a value whose YAML was already refused (a forbidden tag)."""
+    refused = {d.location for d in diagnostics if d.kind in ("yaml-tag", "yaml-value")}
+    return [d for d in diagnostics if not (d.location in refused and d.kind == "bad-value")]
 
 
 def _all_params(mission: Mission | None) -> list[str]:
@@ -186,6 +192,7 @@ class _Loader:
         self.files: list[str] = []
         self.leaf_kinds = leaves()
         self.profile: RobotProfile | None = None
+        self.substitution_failures = 0
 
     # ---- reporting ---------------------------------------------------------------------------
 
@@ -472,7 +479,10 @@ class _Loader:
                 f"fields of {kind}: {', '.join(NODE_FIELDS[kind].model_fields)}",
             )
             return None, None
+        failures = self.substitution_failures
         value = self.substitute(value, scope, skip=("children", "child"))
+        if self.substitution_failures > failures:
+            return value, None
         return value, self.validate(NODE_FIELDS[kind], value, f"'{kind}'")
 
     def branch(self, kind: str, value: Any, loc: Location, scope: _Scope) -> NodeSpec | None:
@@ -582,7 +592,10 @@ class _Loader:
         else:
             self.error(loc, "bad-node", f"leaf '{kind}' takes a mapping of arguments")
             return None
+        failures = self.substitution_failures
         args_raw = self.substitute(args_raw, scope)
+        if self.substitution_failures > failures:
+            return None  # already reported; checking the arguments would only repeat it
         name = args_raw.pop("name", None)
         remap = args_raw.pop("remap", None) or {}
         ok = True
@@ -822,6 +835,7 @@ class _Loader:
     def _lookup(self, namespace: str, name: str, loc: Location, scope: _Scope) -> Any:
         table = self.params if namespace == "params" else (scope.args or {})
         if name not in table:
+            self.substitution_failures += 1
             where = "mission parameter" if namespace == "params" else "subtree parameter"
             self.error(
                 loc,

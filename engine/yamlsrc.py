@@ -210,15 +210,14 @@ def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
             mark = exc.problem_mark or exc.context_mark
             line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
             problem = exc.problem or "syntax error"
+            hint = "check the indentation and quoting around here"
             if exc.context:
                 problem = f"{problem} ({exc.context})"
+                if exc.context_mark is not None and exc.context_mark is not mark:
+                    start = exc.context_mark
+                    hint = f"{exc.context.removeprefix('while ')} that started at line {start.line + 1}, column {start.column + 1}"
             return None, [
-                Diagnostic(
-                    Location(display, line, col),
-                    "yaml-syntax",
-                    f"YAML syntax error: {problem}",
-                    "check the indentation and quoting around here",
-                )
+                Diagnostic(Location(display, line, col), "yaml-syntax", f"YAML syntax error: {problem}", hint)
             ]
         except yaml.YAMLError as exc:
             return None, [Diagnostic(Location(display, 1, 1), "yaml-syntax", f"YAML error: {exc}")]

@@ -1,0 +1,8 @@
+"""Shared test set-up: the toy leaves are registered for every test."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import toy_leaves  # noqa: E402,F401  (registers the toy leaves)

@@ -1,0 +1,6 @@
+mission: empty sequence
+tree:
+  selector:
+    children: []
+
+# expect: 4:15 bad-value

@@ -1,0 +1,7 @@
+mission: missing argument
+tree:
+  sequence:
+    children:
+      - wait: {name: pause}
+
+# expect: 5:9 missing-arg

@@ -1,0 +1,4 @@
+- just
+- a list
+
+# expect: 1:1 not-a-mapping

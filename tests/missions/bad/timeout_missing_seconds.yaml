@@ -1,0 +1,7 @@
+mission: decorator without its setting
+tree:
+  timeout:
+    child:
+      wait: 1
+
+# expect: 4:5 missing-field

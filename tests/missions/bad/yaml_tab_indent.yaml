@@ -1,0 +1,5 @@
+mission: tabs
+tree:
+	wait: 1
+
+# expect: 3:1 yaml-syntax

@@ -1,0 +1,7 @@
+mission: broken
+tree:
+  sequence:
+    children: [ {wait: 1}, {log: hi}
+  name: main
+
+# expect: 5:3 yaml-syntax
