@@ -124,7 +124,7 @@ class Engine:
                 fb = self.mission.fallback
                 if fb is not None and self._should_switch(fb, status, values):
                     why = "root failed" if status == Status.FAILURE else f"condition '{fb.when.text}' held"
-                    self._halt()
+                    self._halt(elapsed, tick)
                     carried = self.board.carried()
                     if self.trace is not None:
                         self.trace.event(
@@ -152,9 +152,9 @@ class Engine:
             outcome, reason = "stopped", f"{type(exc).__name__}: {exc}"
             raise
         finally:
-            self._halt()
-            self.hal.stop_all()
             elapsed = clock.now() - t0
+            self._halt(elapsed, tick)
+            self.hal.stop_all()
             if self.trace is not None:
                 self.trace.event(elapsed, tick, "stop", outcome=outcome, reason=reason)
                 self.trace.close()
@@ -180,7 +180,10 @@ class Engine:
             self.ctx.log("error", f"fallback condition '{fb.when.text}': {type(exc).__name__}: {exc}")
             return False
 
-    def _halt(self) -> None:
-        """Halt the tree: every running node gets `terminate(INVALID)`."""
-        if self.built is not None and self.built.root.status == Status.RUNNING:
-            self.built.root.stop(py_trees.common.Status.INVALID)
+    def _halt(self, t: float, tick: int) -> None:
+        """Halt the tree (every running node gets `terminate(INVALID)`) and trace what that changed."""
+        if self.built is None or self.built.root.status != Status.RUNNING:
+            return
+        self.built.root.stop(py_trees.common.Status.INVALID)
+        if self.trace is not None and self.board is not None:
+            self.trace.tick(t, tick, self.built, self.board.take_changes(), self.board.decls, halt=True)

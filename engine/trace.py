@@ -148,7 +148,10 @@ class Trace:
             },
         )
 
-    def tick(self, t: float, tick: int, built: BuiltTree, changes: dict[str, Any], types: dict) -> None:
+    def tick(
+        self, t: float, tick: int, built: BuiltTree, changes: dict[str, Any], types: dict, halt: bool = False
+    ) -> None:
+        """Record one tick; `halt` marks the record made after halting the tree at the end of a tick."""
         statuses = [STATUS_NAMES[n.status.name] for n in built.nodes]
         full = not self._last or tick % self.snapshot_every == 0
         if full:
@@ -159,7 +162,10 @@ class Trace:
             last = self._last
             diff = {i: s for i, s in enumerate(statuses) if s != last[i]}
             if diff:
-                self._status.write(t, {"tick": tick, "tree": self._tree_index, "full": False, "status": diff})
+                record = {"tick": tick, "tree": self._tree_index, "full": False, "status": diff}
+                if halt:
+                    record["halt"] = True
+                self._status.write(t, record)
         self._last = statuses
         if changes and self.record_blackboard:
             self._board.write(

@@ -176,6 +176,9 @@ def run(
     mission: Annotated[
         Path | None, typer.Argument(help="mission file (default: the bundled example)")
     ] = None,
+    start: Annotated[
+        Path | None, typer.Option("--mission", help="the mission file to start from (same as MISSION)")
+    ] = None,
     hal: Annotated[str, typer.Option(help="backend: clock (built-in leaves only)")] = "clock",
     realtime: Annotated[bool, typer.Option(help="tick on the wall clock instead of simulated time")] = False,
     seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
@@ -195,7 +198,7 @@ def run(
     from ..engine.trace import Trace
     from ..hal.base import clock_only_hal
 
-    path = mission or bundled_mission("examples/patrol.yaml")
+    path = start or mission or bundled_mission("examples/patrol.yaml")
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
         if hal != "clock":
