@@ -215,7 +215,8 @@ def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
                 problem = f"{problem} ({exc.context})"
                 if exc.context_mark is not None and exc.context_mark is not mark:
                     start = exc.context_mark
-                    hint = f"{exc.context.removeprefix('while ')} that started at line {start.line + 1}, column {start.column + 1}"
+                    what = exc.context.removeprefix("while ")
+                    hint = f"{what} that started at line {start.line + 1}, column {start.column + 1}"
             return None, [
                 Diagnostic(Location(display, line, col), "yaml-syntax", f"YAML syntax error: {problem}", hint)
             ]

@@ -5,4 +5,4 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import toy_leaves  # noqa: E402,F401  (registers the toy leaves)
+import toy_leaves  # noqa: F401  (registers the toy leaves)

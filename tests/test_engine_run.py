@@ -1,8 +1,8 @@
 """Valid missions that use every node kind, ticked on simulated time to a known outcome."""
 
 import pytest
-from helpers import run_text, write
 
+from helpers import run_text, write
 from shelterbot.engine.trace import read_trace
 
 HEAD = """
@@ -287,7 +287,7 @@ def test_includes_anchors_and_merge_keys(tmp_path):
 
 
 def test_deploy_due_turns_true_before_the_round_ends(tmp_path):
-    result, engine = run(
+    result, _engine = run(
         tmp_path,
         """
   sequence:

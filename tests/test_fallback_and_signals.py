@@ -108,7 +108,7 @@ def test_kill_9_leaves_a_readable_trace(tmp_path):
 
 
 def test_trace_reads_back_what_the_engine_did(tmp_path):
-    result, engine = run("fallback.yaml", tmp_path)
+    _result, engine = run("fallback.yaml", tmp_path)
     data = read_trace(tmp_path / "run.mcap")
     assert data.complete
     statuses = data.statuses()
