@@ -113,9 +113,11 @@ class Engine:
                 assert self.board is not None and self.built is not None
                 values = self.board.values
                 remaining = self.duration - elapsed
-                self.board.set("tick", tick)
-                self.board.set("round_elapsed_s", elapsed)
-                self.board.set("round_remaining_s", remaining)
+                # The clock keys change every tick and are derivable from the trace's timestamps,
+                # so they are written directly, not recorded as changes; deploy_due is recorded.
+                values["tick"] = tick
+                values["round_elapsed_s"] = elapsed
+                values["round_remaining_s"] = remaining
                 self.board.set("deploy_due", remaining <= self.mission.round.deploy_before_end_s)
                 self.built.root.tick_once()
                 if self.trace is not None:

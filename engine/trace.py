@@ -2,15 +2,17 @@
 
 One file per run. Messages are JSON; the tree's shape is written once per mission, node statuses
 as changes (with a full snapshot at the start and every `snapshot_every` ticks), blackboard values
-as changes with their types. Behaviours and HAL backends add channels of their own through
-`Trace.channel`. The writer flushes a chunk every `flush_every` ticks, so a run killed with
-`kill -9` leaves a file whose flushed part `read_trace` still reads.
+as changes with their types (the clock keys `tick`, `round_elapsed_s` and `round_remaining_s`
+are left out: the message times give them). Behaviours and HAL backends add channels of their own
+through `Trace.channel`. The writer flushes a chunk at least every `flush_every_s` seconds of wall
+time, so a run killed with `kill -9` loses at most that much, and `read_trace` reads the rest.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,8 +23,9 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .builder import BuiltTree
+from .registry import Status
 
-STATUS_NAMES = {"SUCCESS": "success", "FAILURE": "failure", "RUNNING": "running", "INVALID": "invalid"}
+_NAMES = {status: status.name.lower() for status in Status}  # success, failure, running, invalid
 TOPIC_TREE = "/shelterbot/tree"
 TOPIC_STATUS = "/shelterbot/status"
 TOPIC_BLACKBOARD = "/shelterbot/blackboard"
@@ -80,7 +83,7 @@ class Trace:
         self,
         path: str | Path,
         snapshot_every: int = 100,
-        flush_every: int = 10,
+        flush_every_s: float = 0.5,
         blackboard: bool = True,
         metadata: dict[str, str] | None = None,
     ):
@@ -93,10 +96,10 @@ class Trace:
             self._writer.add_metadata("run", {k: str(v) for k, v in metadata.items()})
         self._channels: dict[str, TraceChannel] = {}
         self.snapshot_every = snapshot_every
-        self.flush_every = flush_every
+        self.flush_every_s = flush_every_s
+        self._flushed = time.monotonic()
         self.record_blackboard = blackboard
         self._last: list[str] = []
-        self._ticks = 0
         self._tree_index = -1
         self.closed = False
         self._status = self.channel(TOPIC_STATUS, "shelterbot.TickStatus")
@@ -152,15 +155,16 @@ class Trace:
         self, t: float, tick: int, built: BuiltTree, changes: dict[str, Any], types: dict, halt: bool = False
     ) -> None:
         """Record one tick; `halt` marks the record made after halting the tree at the end of a tick."""
-        statuses = [STATUS_NAMES[n.status.name] for n in built.nodes]
+        statuses = [n.status for n in built.nodes]
         full = not self._last or tick % self.snapshot_every == 0
         if full:
+            everything = {i: _NAMES[st] for i, st in enumerate(statuses)}
             self._status.write(
-                t, {"tick": tick, "tree": self._tree_index, "full": True, "status": dict(enumerate(statuses))}
+                t, {"tick": tick, "tree": self._tree_index, "full": True, "status": everything}
             )
         else:
-            last = self._last
-            diff = {i: s for i, s in enumerate(statuses) if s != last[i]}
+            pairs = enumerate(zip(statuses, self._last, strict=True))
+            diff = {i: _NAMES[st] for i, (st, old) in pairs if st is not old}
             if diff:
                 record = {"tick": tick, "tree": self._tree_index, "full": False, "status": diff}
                 if halt:
@@ -171,8 +175,9 @@ class Trace:
             self._board.write(
                 t, {"tick": tick, "values": changes, "types": {k: types[k].type for k in changes}}
             )
-        self._ticks += 1
-        if self._ticks % self.flush_every == 0:
+        now = time.monotonic()
+        if now - self._flushed >= self.flush_every_s:
+            self._flushed = now
             self._writer.flush()
 
     def close(self) -> None:

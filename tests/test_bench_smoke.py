@@ -1,0 +1,21 @@
+"""The benchmarks still run and end with their JSON line (figures are read, never asserted)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).parent.parent
+
+
+def test_engine_bench_quick_prints_its_figures():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "engine.py"), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    assert {"tick_ratio_no_trace", "tick_ratio_full_trace", "load_validate_ms"} <= set(figures)
+    assert 90 <= figures["tree_nodes"] <= 110 and figures["big_mission_nodes"] >= 500
