@@ -118,9 +118,7 @@ def hand_tree(branches: int, values: dict) -> py_trees.behaviour.Behaviour:
             memory=False,
             children=[
                 HandCondition("cond", lambda b=b: values["work"] >= 0 and values["work"] != -1 - b),
-                py_trees.decorators.Inverter(
-                    "inv", py_trees.decorators.Inverter("inv", HandWork("w", values, 1))
-                ),
+                py_trees.decorators.Inverter("inv", py_trees.decorators.Inverter("inv", HandWork("w", values, 1))),
                 py_trees.decorators.Timeout("timeout", HandWork("w", values, 2 + b % 3), duration=1000),
             ],
         )
@@ -241,13 +239,8 @@ def main() -> None:
     }
     print(f"tree of {node_count} nodes, {ticks} ticks, best of {repeats}")
     print(f"  hand-built py_trees     {hand_us:8.1f} us/tick   (baseline)")
-    print(
-        f"  loaded from YAML        {plain_us:8.1f} us/tick   ratio {plain_us / hand_us:.3f} (target <= 1.10)"
-    )
-    print(
-        f"  loaded + full trace     {traced_us:8.1f} us/tick   "
-        f"ratio {traced_us / hand_us:.3f} (target <= 1.30)"
-    )
+    print(f"  loaded from YAML        {plain_us:8.1f} us/tick   ratio {plain_us / hand_us:.3f} (target <= 1.10)")
+    print(f"  loaded + full trace     {traced_us:8.1f} us/tick   ratio {traced_us / hand_us:.3f} (target <= 1.30)")
     print(
         f"load + validate of a {loaded_nodes}-node mission: {load_ms:.1f} ms (target < 300 ms); "
         f"YAML parse alone {parse_ms:.1f} ms, ratio {load_ms / parse_ms:.1f}"

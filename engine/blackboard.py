@@ -58,16 +58,12 @@ def default_for(type_name: str) -> Any:
 
 def readable_as(key_type: str, port_type: str) -> bool:
     """Can a leaf that expects `port_type` read a key declared as `key_type`?"""
-    return (
-        key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("int", "float")
-    )
+    return key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("int", "float")
 
 
 def writable_as(key_type: str, port_type: str) -> bool:
     """Can a leaf that writes `port_type` write into a key declared as `key_type`?"""
-    return (
-        key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("float", "int")
-    )
+    return key_type == port_type or "any" in (key_type, port_type) or (key_type, port_type) == ("float", "int")
 
 
 @dataclass(frozen=True)

@@ -179,9 +179,7 @@ class Guard(py_trees.decorators.Decorator):
     """Runs its child only while a condition holds; when it stops holding the child is halted and
     the guard fails (py_trees' EternalGuard, with a mission expression as the condition)."""
 
-    def __init__(
-        self, name: str, child: py_trees.behaviour.Behaviour, expression: Expression, ctx: RunContext
-    ):
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, expression: Expression, ctx: RunContext):
         super().__init__(name=name, child=child)
         self.expression = expression
         self.ctx = ctx

@@ -51,9 +51,7 @@ class UserError(Exception):
     """A problem caused by user input: reported as diagnostics, never as a traceback."""
 
     def __init__(self, diagnostics: Iterable[Diagnostic]):
-        self.diagnostics = sorted(
-            diagnostics, key=lambda d: (d.location.file, d.location.line, d.location.col, d.kind)
-        )
+        self.diagnostics = sorted(diagnostics, key=lambda d: (d.location.file, d.location.line, d.location.col, d.kind))
         super().__init__("\n".join(d.format() for d in self.diagnostics))
 
     @classmethod

@@ -137,9 +137,7 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
     body = checker.visit(tree).body
     lam = ast.Expression(
         ast.Lambda(
-            args=ast.arguments(
-                posonlyargs=[], args=[ast.arg("_v")], kwonlyargs=[], kw_defaults=[], defaults=[]
-            ),
+            args=ast.arguments(posonlyargs=[], args=[ast.arg("_v")], kwonlyargs=[], kw_defaults=[], defaults=[]),
             body=body,
         )
     )

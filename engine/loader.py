@@ -34,7 +34,7 @@ from .model import (
     SubtreeSpec,
 )
 from .registry import Leaf, leaves
-from .yamlsrc import LList, LMap, key_loc_of, load_yaml_file, loc_of, location_of_path
+from .yamlsrc import LList, LMap, key_loc_of, load_yaml_file, loc_of, location_of_path, validation_diagnostics
 
 _SUBST_RE = re.compile(r"\$\{\s*(params|args)\.([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 _FIELD_NAMES = sorted(
@@ -122,9 +122,7 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
-def load_mission(
-    path: str | Path, overrides: dict[str, str] | None = None, robot: str | None = None
-) -> Mission:
+def load_mission(path: str | Path, overrides: dict[str, str] | None = None, robot: str | None = None) -> Mission:
     """Load and check a mission (and its fallback chain); raises UserError listing every problem."""
     path = Path(path)
     overrides = dict(overrides or {})
@@ -143,9 +141,7 @@ def load_mission(
             )
     unique = _without_cascades(list(dict.fromkeys(diagnostics)))
     if unique or mission is None:
-        raise UserError(
-            unique or [Diagnostic(Location(str(path), 1, 1), "invalid", "the mission is invalid")]
-        )
+        raise UserError(unique or [Diagnostic(Location(str(path), 1, 1), "invalid", "the mission is invalid")])
     return mission
 
 
@@ -200,25 +196,8 @@ class _Loader:
         self.errors.append(Diagnostic(loc, kind, message, hint))
 
     def pydantic_errors(self, data: Any, exc: ValidationError, what: str, fields: list[str] | None = None):
-        start = getattr(data, "loc", Location(self.display, 1, 1))
-        for err in exc.errors():
-            loc = tuple(err["loc"])
-            kind, name = err["type"], str(loc[-1]) if loc else ""
-            if kind == "missing":
-                where = location_of_path(data, loc[:-1], start)
-                self.error(where, "missing-field", f"{what} needs '{name}'")
-            elif kind == "extra_forbidden":
-                where = location_of_path(data, loc, start, key=True)
-                self.error(
-                    where,
-                    "unknown-field",
-                    f"{what} has no field '{name}'",
-                    did_you_mean(name, fields or _FIELD_NAMES),
-                )
-            else:
-                where = location_of_path(data, loc, start)
-                dotted = ".".join(str(p) for p in loc if not _is_variant(p))
-                self.error(where, "bad-value", f"{what}: {dotted + ': ' if dotted else ''}{err['msg']}")
+        default = Location(self.display, 1, 1)
+        self.errors.extend(validation_diagnostics(data, exc, what, fields or _FIELD_NAMES, default))
 
     def validate(self, model: type[BaseModel], data: Any, what: str) -> dict[str, Any] | None:
         """Validate `data` with `model`, reporting errors; returns the valid fields even when some
@@ -296,9 +275,7 @@ class _Loader:
         except UserError as exc:
             loc = loc_of(data, "robot", data.loc) if not self.robot_override else Location(COMMAND_LINE, 1, 1)
             for d in exc.diagnostics:
-                self.error(
-                    loc if d.location.file in ("<robot>", name) else d.location, d.kind, d.message, d.hint
-                )
+                self.error(loc if d.location.file in ("<robot>", name) else d.location, d.kind, d.message, d.hint)
 
     def declare_keys(self, raw: Any, specs: dict[str, KeySpec], display: str) -> None:
         for name, spec in specs.items():
@@ -330,9 +307,7 @@ class _Loader:
             value = spec.default
             problem = check_param_value(spec, value)
             if problem:
-                self.error(
-                    loc_of(raw.get(name), "default", where), "bad-param", f"param '{name}': default {problem}"
-                )
+                self.error(loc_of(raw.get(name), "default", where), "bad-param", f"param '{name}': default {problem}")
             if name in self.overrides:
                 self.used_overrides.add(name)
                 parsed, problem = parse_param_text(spec, self.overrides[name])
@@ -442,9 +417,7 @@ class _Loader:
                 if len(kinds) == 1
                 else "write each node as its own list item"
             )
-            self.error(
-                raw.loc, "bad-node", f"a node is a mapping with one kind, found {', '.join(raw)}", hint
-            )
+            self.error(raw.loc, "bad-node", f"a node is a mapping with one kind, found {', '.join(raw)}", hint)
             return None
         else:
             self.error(
@@ -654,8 +627,7 @@ class _Loader:
                 self.error(
                     loc,
                     "capability",
-                    f"leaf '{kind}' needs {', '.join(missing)}, which robot "
-                    f"'{self.profile.name}' does not have",
+                    f"leaf '{kind}' needs {', '.join(missing)}, which robot '{self.profile.name}' does not have",
                     "pick a robot profile that has it (robot: / --robot), or another leaf",
                 )
                 ok = False
@@ -671,11 +643,7 @@ class _Loader:
             if err["type"] == "missing":
                 info = fields.get(name)
                 unit = ""
-                if (
-                    info is not None
-                    and isinstance(info.json_schema_extra, dict)
-                    and info.json_schema_extra.get("unit")
-                ):
+                if info is not None and isinstance(info.json_schema_extra, dict) and info.json_schema_extra.get("unit"):
                     unit = f" in {info.json_schema_extra['unit']}"
                 self.error(
                     loc,
@@ -749,8 +717,7 @@ class _Loader:
                     key_loc_of(raw_params, pname, loc),
                     "unknown-param",
                     f"subtree '{sub.name}' has no parameter '{pname}'",
-                    did_you_mean(pname, sub.spec.params)
-                    or f"parameters: {', '.join(sub.spec.params) or 'none'}",
+                    did_you_mean(pname, sub.spec.params) or f"parameters: {', '.join(sub.spec.params) or 'none'}",
                 )
                 ok = False
                 continue
@@ -783,9 +750,7 @@ class _Loader:
         def resolve(name: str, namespace: str | None) -> tuple[str, Any]:
             if namespace == "params":
                 if name not in self.params:
-                    raise ExpressionError(
-                        f"unknown parameter 'params.{name}'", 0, did_you_mean(name, self.params)
-                    )
+                    raise ExpressionError(f"unknown parameter 'params.{name}'", 0, did_you_mean(name, self.params))
                 return "const", self.params[name]
             if namespace == "args":
                 if scope.args is None or name not in scope.args:
@@ -805,9 +770,7 @@ class _Loader:
         try:
             return compile_expression(text, resolve)
         except ExpressionError as exc:
-            self.error(
-                Location(loc.file, loc.line, loc.col + exc.offset), "bad-expression", exc.message, exc.hint
-            )
+            self.error(Location(loc.file, loc.line, loc.col + exc.offset), "bad-expression", exc.message, exc.hint)
             return None
 
     def substitute(self, data: LMap, scope: _Scope, skip: tuple[str, ...] = ()) -> LMap:
@@ -891,10 +854,6 @@ def _lmap(items: dict, loc: Location, value_loc: Location | None = None) -> LMap
 
 def _complete(model: type[BaseModel], checked: dict) -> bool:
     return all(n in checked for n, f in model.model_fields.items() if f.is_required())
-
-
-def _is_variant(part: Any) -> bool:
-    return isinstance(part, str) and (part in ("bool", "int", "float", "str") or "[" in part)
 
 
 def _annotation(info: Any) -> str:

@@ -159,9 +159,7 @@ class Trace:
         full = not self._last or tick % self.snapshot_every == 0
         if full:
             everything = {i: _NAMES[st] for i, st in enumerate(statuses)}
-            self._status.write(
-                t, {"tick": tick, "tree": self._tree_index, "full": True, "status": everything}
-            )
+            self._status.write(t, {"tick": tick, "tree": self._tree_index, "full": True, "status": everything})
         else:
             pairs = enumerate(zip(statuses, self._last, strict=True))
             diff = {i: _NAMES[st] for i, (st, old) in pairs if st is not old}
@@ -172,9 +170,7 @@ class Trace:
                 self._status.write(t, record)
         self._last = statuses
         if changes and self.record_blackboard:
-            self._board.write(
-                t, {"tick": tick, "values": changes, "types": {k: types[k].type for k in changes}}
-            )
+            self._board.write(t, {"tick": tick, "values": changes, "types": {k: types[k].type for k in changes}})
         now = time.monotonic()
         if now - self._flushed >= self.flush_every_s:
             self._flushed = now
@@ -256,9 +252,7 @@ def read_trace(path: str | Path) -> TraceData:
                     data.schemas[record.topic] = schemas.get(record.schema_id, "")
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id, str(record.channel_id))
-                    data.messages.setdefault(topic, []).append(
-                        (record.log_time / 1e9, json.loads(record.data))
-                    )
+                    data.messages.setdefault(topic, []).append((record.log_time / 1e9, json.loads(record.data)))
                 elif isinstance(record, Footer):
                     data.complete = True
         except (McapError, EOFError, ValueError, OSError) as exc:

@@ -234,3 +234,34 @@ def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
 def load_yaml_file(path: Path, display: str | None = None) -> tuple[Any, list[Diagnostic]]:
     display = display or str(path)
     return load_yaml_text(read_text(path, display), display)
+
+
+def _is_variant(part: Any) -> bool:
+    """pydantic names union members in error paths ('int', 'list[float]'); they are not keys."""
+    return isinstance(part, str) and (part in ("bool", "int", "float", "str") or "[" in part)
+
+
+def validation_diagnostics(
+    data: Any, exc: Any, what: str, fields: Any = (), default: Location | None = None
+) -> list[Diagnostic]:
+    """A pydantic ValidationError on located data, as diagnostics that point at the right place.
+
+    `fields` are the names a misspelt field is compared against for a did-you-mean."""
+    from .errors import did_you_mean
+
+    start = getattr(data, "loc", default or Location("<input>", 1, 1))
+    out = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        kind, name = err["type"], str(loc[-1]) if loc else ""
+        if kind == "missing":
+            where = location_of_path(data, loc[:-1], start)
+            out.append(Diagnostic(where, "missing-field", f"{what} needs '{name}'"))
+        elif kind == "extra_forbidden":
+            where = location_of_path(data, loc, start, key=True)
+            out.append(Diagnostic(where, "unknown-field", f"{what} has no field '{name}'", did_you_mean(name, fields)))
+        else:
+            where = location_of_path(data, loc, start)
+            dotted = ".".join(str(p) for p in loc if not _is_variant(p))
+            out.append(Diagnostic(where, "bad-value", f"{what}: {dotted + ': ' if dotted else ''}{err['msg']}"))
+    return out

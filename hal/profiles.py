@@ -8,8 +8,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from ..engine.errors import Diagnostic, Location, UserError, did_you_mean
-from ..engine.yamlsrc import load_yaml_file, location_of_path
+from ..engine.errors import Location, UserError, did_you_mean
+from ..engine.yamlsrc import load_yaml_file, validation_diagnostics
 
 CAPABILITIES = (
     "drive",
@@ -56,9 +56,7 @@ def load_profile(name_or_path: str, relative_to: Path | None = None) -> RobotPro
         profiles = bundled_profiles()
         if name_or_path not in profiles:
             hint = did_you_mean(name_or_path, profiles) or f"bundled profiles: {', '.join(sorted(profiles))}"
-            raise UserError.single(
-                "<robot>", "unknown-robot", f"no robot profile named '{name_or_path}'", hint
-            )
+            raise UserError.single("<robot>", "unknown-robot", f"no robot profile named '{name_or_path}'", hint)
         path = profiles[name_or_path]
     data, errors = load_yaml_file(path)
     if errors:
@@ -67,13 +65,12 @@ def load_profile(name_or_path: str, relative_to: Path | None = None) -> RobotPro
 
 
 def _validate(data: Any, display: str) -> RobotProfile:
-    start = Location(display, 1, 1)
     try:
         profile = RobotProfile.model_validate(data)
     except ValidationError as exc:
+        fields = list(RobotProfile.model_fields)
         raise UserError(
-            Diagnostic(location_of_path(data, tuple(e["loc"]), start), "robot-profile", e["msg"])
-            for e in exc.errors()
+            validation_diagnostics(data, exc, "the robot profile", fields, Location(display, 1, 1))
         ) from None
     unknown = [c for c in profile.capabilities if c not in CAPABILITIES]
     if unknown:

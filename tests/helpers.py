@@ -19,9 +19,7 @@ def write(folder: Path, name: str, text: str) -> Path:
     return path
 
 
-def run_text(
-    folder: Path, text: str, trace: bool = True, overrides=None, **engine_args
-) -> tuple[RunResult, Engine]:
+def run_text(folder: Path, text: str, trace: bool = True, overrides=None, **engine_args) -> tuple[RunResult, Engine]:
     """Load `text` as a mission, run it on simulated time, and return the result and the engine."""
     path = write(folder, "mission.yaml", text)
     mission = load_mission(path, overrides)

@@ -94,9 +94,7 @@ def test_run_the_bundled_example_and_read_its_trace(tmp_path):
 
 
 def test_run_with_set_override_and_mission_option(tmp_path):
-    result = runner.invoke(
-        app, ["run", "--mission", str(PATROL), "--set", "laps=30", "--no-trace", "--json", "-q"]
-    )
+    result = runner.invoke(app, ["run", "--mission", str(PATROL), "--set", "laps=30", "--no-trace", "--json", "-q"])
     assert result.exit_code == 1  # 30 laps do not fit in the round: deploy time ends it
     assert json.loads(result.stdout.strip().splitlines()[-1])["outcome"] == "failure"
 

@@ -50,9 +50,7 @@ def _setup_logging(verbose: bool) -> None:
     from rich.logging import RichHandler
 
     handler = RichHandler(console=err, show_time=False, show_path=False, markup=False)
-    logging.basicConfig(
-        level=logging.DEBUG if verbose else logging.INFO, handlers=[handler], format="%(message)s"
-    )
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO, handlers=[handler], format="%(message)s")
 
 
 SetOption = Annotated[
@@ -91,9 +89,7 @@ def validate(
             if r["diagnostics"]:
                 print(format_diagnostics(r["diagnostics"]))
         count = sum(len(r["diagnostics"]) for r in results)
-        summary = f"{len(files)} file(s) checked: " + (
-            f"{len(bad)} invalid, {count} error(s)" if bad else "all valid"
-        )
+        summary = f"{len(files)} file(s) checked: " + (f"{len(bad)} invalid, {count} error(s)" if bad else "all valid")
         err.print(summary, markup=False, highlight=False)
     raise typer.Exit(1 if bad else 0)
 
@@ -173,18 +169,14 @@ def render(
 
 @app.command()
 def run(
-    mission: Annotated[
-        Path | None, typer.Argument(help="mission file (default: the bundled example)")
-    ] = None,
+    mission: Annotated[Path | None, typer.Argument(help="mission file (default: the bundled example)")] = None,
     start: Annotated[
         Path | None, typer.Option("--mission", help="the mission file to start from (same as MISSION)")
     ] = None,
     hal: Annotated[str, typer.Option(help="backend: clock (built-in leaves only)")] = "clock",
     realtime: Annotated[bool, typer.Option(help="tick on the wall clock instead of simulated time")] = False,
     seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
-    duration: Annotated[
-        float | None, typer.Option(help="round length in seconds (default: the mission's)")
-    ] = None,
+    duration: Annotated[float | None, typer.Option(help="round length in seconds (default: the mission's)")] = None,
     rate: Annotated[float, typer.Option(help="tick rate in Hz")] = 10.0,
     trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
     no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
@@ -268,8 +260,7 @@ def trace_info(file: Annotated[Path, typer.Argument(help="trace file (.mcap)")])
         )
     if not data.complete:
         out.print(
-            "[yellow]the trace was not closed properly (was the run killed?); "
-            f"read up to: {data.error or 'the end'}[/]"
+            f"[yellow]the trace was not closed properly (was the run killed?); read up to: {data.error or 'the end'}[/]"
         )
 
 

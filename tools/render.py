@@ -31,9 +31,7 @@ _DETAIL = {
 def label(spec: NodeSpec) -> str:
     """One line describing a node: its kind, its name when it has its own, its key settings."""
     parts = [spec.kind]
-    if spec.name not in (spec.kind, getattr(spec.expression, "text", None)) and not spec.name.startswith(
-        "set "
-    ):
+    if spec.name not in (spec.kind, getattr(spec.expression, "text", None)) and not spec.name.startswith("set "):
         parts.append(f'"{spec.name}"')
     if spec.kind in _DETAIL and spec.fields is not None:
         parts.append(f"({_DETAIL[spec.kind](spec.fields)})")
@@ -101,6 +99,4 @@ def render(mission: Mission, out: Path | None) -> str | None:
             )
         out.write_bytes(graph.create(format=suffix[1:]))
         return None
-    raise UserError.single(
-        str(out), "bad-format", f"cannot render to '{suffix}'", "use .txt, .dot, .svg, .png or .pdf"
-    )
+    raise UserError.single(str(out), "bad-format", f"cannot render to '{suffix}'", "use .txt, .dot, .svg, .png or .pdf")
