@@ -1,0 +1,1 @@
+"""Bundled arenas (YAML package data)."""

@@ -1,0 +1,133 @@
+"""Occupancy grid, distance transform and batched ray casting, shared by the sonar model, the
+camera renderer and the particle filter.
+
+Ray casting marches each ray through the distance field ("sphere tracing"): every step advances by
+the distance to the nearest wall, so a ray crosses open space in a few steps. It is vectorised over
+all rays at once; hits are accurate to about one cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .model import ArenaMap
+
+DEFAULT_RESOLUTION_M = 0.02
+
+
+@dataclass
+class OccupancyGrid:
+    """Cells of `resolution` metres; row i, column j covers y in [y0 + i r, ...), x in [x0 + j r, ...).
+
+    `occupied` is True on walls and outside the world rectangle (a one-cell border is added).
+    `distance` holds, for every cell, metres to the nearest occupied cell."""
+
+    occupied: np.ndarray
+    distance: np.ndarray
+    x0: float
+    y0: float
+    resolution: float
+
+    @classmethod
+    def from_polygons(cls, bounds, polygons, resolution: float = DEFAULT_RESOLUTION_M) -> OccupancyGrid:
+        x0, y0 = bounds.xmin - resolution, bounds.ymin - resolution
+        cols = int(np.ceil(bounds.width / resolution)) + 2
+        rows = int(np.ceil(bounds.height / resolution)) + 2
+        occ = np.zeros((rows, cols), np.uint8)
+        for poly in polygons:
+            pts = np.array([[(x - x0) / resolution, (y - y0) / resolution] for x, y in poly])
+            cv2.fillPoly(occ, [np.round(pts * 16).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
+            cv2.polylines(occ, [np.round(pts * 16).astype(np.int32)], True, 1, lineType=cv2.LINE_4, shift=4)
+        occ[0, :] = occ[-1, :] = 1
+        occ[:, 0] = occ[:, -1] = 1
+        free = (occ == 0).astype(np.uint8)
+        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32) * resolution
+        return cls(occ.astype(bool), dist, x0, y0, resolution)
+
+    def __post_init__(self) -> None:
+        # How far a ray may safely advance from each cell: the clearance less half a cell, at least
+        # half a cell; 0 inside walls, which is how a ray knows it has hit.
+        half = np.float32(self.resolution * 0.5)
+        step = np.maximum(self.distance - half, half).astype(np.float32)
+        step[self.distance < half] = 0.0
+        self._step = step.ravel()
+
+    @classmethod
+    def from_map(cls, arena: ArenaMap, include_hidden: bool, resolution: float = DEFAULT_RESOLUTION_M):
+        """The world's grid (`include_hidden=True`, simulation truth) or the prior map's."""
+        return cls.from_polygons(arena.bounds, arena.walls(include_hidden), resolution)
+
+    def with_polygons(self, polygons) -> OccupancyGrid:
+        """A copy with more walls drawn in (the robot's own mapped segments)."""
+        occ = self.occupied.astype(np.uint8)
+        r = self.resolution
+        for poly in polygons:
+            pts = np.array([[(x - self.x0) / r, (y - self.y0) / r] for x, y in poly])
+            cv2.fillPoly(occ, [np.round(pts * 16).astype(np.int32)], 1, shift=4)
+            cv2.polylines(occ, [np.round(pts * 16).astype(np.int32)], True, 1, lineType=cv2.LINE_4, shift=4)
+        free = (occ == 0).astype(np.uint8)
+        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32) * r
+        return OccupancyGrid(occ.astype(bool), dist, self.x0, self.y0, r)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.occupied.shape
+
+    def to_cell(self, x, y):
+        """(row, col) indices of points, clipped to the grid."""
+        rows, cols = self.occupied.shape
+        j = np.clip(((np.asarray(x) - self.x0) / self.resolution).astype(np.int64), 0, cols - 1)
+        i = np.clip(((np.asarray(y) - self.y0) / self.resolution).astype(np.int64), 0, rows - 1)
+        return i, j
+
+    def cell_centre(self, i, j):
+        return self.x0 + (np.asarray(j) + 0.5) * self.resolution, self.y0 + (np.asarray(i) + 0.5) * self.resolution
+
+    def clearance(self, x, y) -> np.ndarray:
+        """Metres from each point to the nearest wall (0 inside walls)."""
+        i, j = self.to_cell(x, y)
+        return self.distance[i, j]
+
+    def is_free(self, x, y, margin: float = 0.0) -> np.ndarray:
+        return self.clearance(x, y) > margin
+
+    def cast(self, x, y, angle, max_range: float) -> np.ndarray:
+        """Distances from points (x, y) along headings `angle` to the first wall, at most `max_range`.
+
+        All arguments broadcast; the result has their common shape (float32)."""
+        x, y, angle = np.broadcast_arrays(
+            np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
+        )
+        shape = x.shape
+        rows, cols = self.occupied.shape
+        inv = np.float32(1.0 / self.resolution)
+        # positions in cell units, so that a cell index is just the integer part
+        px = ((x.ravel() - np.float32(self.x0)) * inv).astype(np.float32)
+        py = ((y.ravel() - np.float32(self.y0)) * inv).astype(np.float32)
+        dx = np.cos(angle.ravel()).astype(np.float32)
+        dy = np.sin(angle.ravel()).astype(np.float32)
+        t = np.zeros(px.shape, np.float32)
+        limit = np.float32(max_range * inv)
+        step_field = self._step * inv
+        active = np.arange(px.size)
+        ax, ay, adx, ady, at = px, py, dx, dy, t.copy()
+        for iteration in range(400):
+            j = (ax + at * adx).astype(np.int32)
+            i = (ay + at * ady).astype(np.int32)
+            np.clip(j, 0, cols - 1, out=j)
+            np.clip(i, 0, rows - 1, out=i)
+            step = step_field[i * cols + j]
+            at += step
+            if iteration % 3 == 2:  # drop finished rays now and then: compaction costs too
+                going = (step > 0) & (at < limit)
+                if not going.all():
+                    t[active[~going]] = at[~going]
+                    active, ax, ay, adx, ady, at = (a[going] for a in (active, ax, ay, adx, ady, at))
+                    if active.size == 0:
+                        break
+        if active.size:
+            t[active] = at
+        return np.minimum(t * np.float32(self.resolution), np.float32(max_range)).reshape(shape)

@@ -1,0 +1,116 @@
+"""The map model: what the robot is told (the prior map) and what the simulator knows besides.
+
+Obstacles are the prior map's polygons; `hidden_walls` exist in the world but not in the prior map
+(simulation truth only). Polygons are stored counter-clockwise whichever way the source had them.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
+
+Colour = Literal["red", "blue", "yellow", "orange", "green"]
+COLOURS: tuple[str, ...] = ("red", "blue", "yellow", "orange", "green")
+BLOCK_SIZE_M = 0.05
+Point = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Bounds(_Strict):
+    """The world rectangle; its edges are walls."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+
+    @model_validator(mode="after")
+    def _positive(self) -> Bounds:
+        if self.xmax <= self.xmin or self.ymax <= self.ymin:
+            raise ValueError("the world rectangle must have xmax > xmin and ymax > ymin")
+        return self
+
+    @property
+    def width(self) -> float:
+        return self.xmax - self.xmin
+
+    @property
+    def height(self) -> float:
+        return self.ymax - self.ymin
+
+
+class Pose(_Strict):
+    x: float
+    y: float
+    theta: float = 0.0
+
+
+class Site(_Strict):
+    """A construction site: where a tower is to be built."""
+
+    x: float
+    y: float
+
+
+class Block(_Strict):
+    x: float
+    y: float
+    colour: Colour
+    size: int = Field(1, ge=1, le=2, description="number of 5 cm cubes (2: a double block)")
+    theta: float = 0.0
+
+
+class Fiducial(_Strict):
+    """A marker: two stacked coloured balls at a known place."""
+
+    x: float
+    y: float
+    top_colour: Colour
+    bottom_colour: Colour
+    top_radius: float = Field(0.055, gt=0)
+    bottom_radius: float = Field(0.055, gt=0)
+
+
+def _ccw(points: list[Point]) -> list[Point]:
+    if len(points) < 3:
+        raise ValueError("a polygon needs at least 3 points")
+    poly = Polygon(points)
+    if poly.area < 1e-8:
+        raise ValueError("the polygon has no area (its points are in a line)")
+    ring = list(orient(poly, sign=1.0).exterior.coords)[:-1]
+    return [(float(x), float(y)) for x, y in ring]
+
+
+class ArenaMap(_Strict):
+    """A whole arena. `source` says which file it came from (not written back)."""
+
+    name: str = "arena"
+    description: str = ""
+    bounds: Bounds
+    start: Pose = Pose(x=0.0, y=0.0)
+    sites: list[Site] = []
+    obstacles: list[list[Point]] = []
+    hidden_walls: list[list[Point]] = []
+    blocks: list[Block] = []
+    fiducials: list[Fiducial] = []
+    wall_height: float = Field(0.30, gt=0, description="height of every wall and obstacle")
+    source: str = Field("", exclude=True)
+
+    @field_validator("obstacles", "hidden_walls")
+    @classmethod
+    def _orient(cls, polygons: list[list[Point]]) -> list[list[Point]]:
+        return [_ccw(p) for p in polygons]
+
+    def walls(self, include_hidden: bool) -> list[list[Point]]:
+        """Every wall polygon: the prior map's, and the hidden ones when asked (simulation truth)."""
+        return self.obstacles + (self.hidden_walls if include_hidden else [])
+
+    def prior(self) -> ArenaMap:
+        """What the robot is given: the same map without hidden walls or blocks."""
+        return self.model_copy(update={"hidden_walls": [], "blocks": []})
