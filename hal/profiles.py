@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..engine.errors import Location, UserError, did_you_mean
 from ..engine.yamlsrc import load_yaml_file, validation_diagnostics
@@ -25,15 +26,126 @@ CAPABILITIES = (
 )
 
 
-class RobotProfile(BaseModel):
-    """A robot: its name, what it can do, and (for the HAL and the simulator) its figures."""
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
-    model_config = ConfigDict(extra="allow")
+
+class DriveSpec(_Spec):
+    wheel_radius: float = Field(gt=0)
+    wheel_base: float = Field(gt=0)
+    ticks_per_rev: int = Field(gt=0)
+    pwm_max: int = Field(255, gt=0)
+    max_wheel_speed: float = Field(gt=0, description="rad/s at full PWM")
+    deadband_pwm: int = Field(0, ge=0)
+    motor_time_constant_s: float = Field(0.1, gt=0)
+    traction_force_n: float = Field(30.0, gt=0)
+    speed_limit: float = Field(0.4, gt=0)
+
+
+class SonarMount(_Spec):
+    name: str
+    x: float
+    y: float
+    theta: float
+
+
+class SonarModel(_Spec):
+    min_range: float = Field(0.15, ge=0)
+    max_range: float = Field(6.0, gt=0)
+    beam_width: float = Field(0.35, ge=0)
+    noise_sd: float = Field(0.01, ge=0)
+    noise_rel: float = Field(0.01, ge=0)
+    ranging_time_s: float = Field(0.07, gt=0)
+    dropout: float = Field(0.0, ge=0, le=1)
+
+
+class CameraSpec(_Spec):
+    x: float
+    y: float
+    z: float
+    pitch: float = Field(0.0, description="downward tilt")
+    hfov: float = Field(gt=0, lt=3.1)
+    vfov: float = Field(gt=0, lt=3.1)
+    width: int = Field(160, gt=0)
+    height: int = Field(120, gt=0)
+    depth_min: float = Field(0.8, ge=0)
+    depth_max: float = Field(3.5, gt=0)
+    depth_noise: float = Field(0.003, ge=0)
+    pixel_noise: float = Field(3.0, ge=0)
+
+    @property
+    def fx(self) -> float:
+        return (self.width / 2) / math.tan(self.hfov / 2)
+
+    @property
+    def fy(self) -> float:
+        return (self.height / 2) / math.tan(self.vfov / 2)
+
+    def at_resolution(self, width: int, height: int) -> CameraSpec:
+        return self.model_copy(update={"width": width, "height": height})
+
+
+class ArmSpec(_Spec):
+    shoulder_x: float
+    shoulder_z: float
+    l1: float = Field(gt=0)
+    l2: float = Field(gt=0)
+    max_rate: float = Field(3.0, gt=0, description="rad/s")
+    shoulder_table: list[tuple[float, float]] = Field(min_length=2, description="[pulse_us, angle] pairs")
+    elbow_table: list[tuple[float, float]] = Field(min_length=2)
+    gripper_open_us: float
+    gripper_closed_us: float
+    grip_zone: float = Field(0.035, gt=0)
+    funnel_x: float
+    funnel_z: float
+    funnel_radius: float = Field(0.09, gt=0)
+
+
+class HopperSpec(_Spec):
+    columns: int = Field(2, ge=1)
+    column_height: int = Field(3, ge=1)
+    x: float
+    column_spacing: float = Field(0.052, gt=0)
+    flipper_a_us: float
+    flipper_b_us: float
+    door_closed_us: float
+    door_open_us: float
+    flipper_delay_s: float = Field(2.0, ge=0)
+
+
+class ChannelSpec(_Spec):
+    width: float = Field(0.09, gt=0)
+    capacity: int = Field(8, ge=1)
+    rear_wall_closed_us: float
+    rear_wall_open_us: float
+
+
+class PidGains(_Spec):
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+
+
+class RobotProfile(BaseModel):
+    """A robot: its name, what it can do, and the figures the HAL and the simulator use."""
+
+    model_config = ConfigDict(extra="forbid")
 
     name: str
     description: str = ""
     capabilities: list[str]
-    source: str = ""
+    footprint_side: float = Field(0.378, gt=0)
+    mass_kg: float = Field(6.0, gt=0)
+    drive: DriveSpec | None = None
+    sonars: list[SonarMount] = []
+    sonar: SonarModel = SonarModel()
+    bumpers: list[str] = []
+    camera: CameraSpec | None = None
+    arm: ArmSpec | None = None
+    hopper: HopperSpec | None = None
+    channel: ChannelSpec | None = None
+    pid: dict[str, PidGains] = {}
+    source: str = Field("", exclude=True)
 
     def has(self, capability: str) -> bool:
         return capability in self.capabilities
@@ -76,6 +188,14 @@ def _validate(data: Any, display: str) -> RobotProfile:
     if unknown:
         raise UserError.single(
             display, "robot-profile", f"unknown capabilities {unknown}", f"known: {', '.join(CAPABILITIES)}"
+        )
+    needs = {"drive": "drive", "camera": "camera", "arm": "arm", "hopper": "hopper", "drive_over": "channel"}
+    missing = [
+        f"'{section}'" for cap, section in needs.items() if profile.has(cap) and getattr(profile, section) is None
+    ]
+    if missing:
+        raise UserError.single(
+            display, "robot-profile", f"the profile lists capabilities without their figures: add {', '.join(missing)}"
         )
     profile.source = display
     return profile

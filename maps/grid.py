@@ -16,6 +16,7 @@ import numpy as np
 from .model import ArenaMap
 
 DEFAULT_RESOLUTION_M = 0.02
+SPHERE_STEPS = 30  # sphere-tracing steps before the dense march takes over
 
 
 @dataclass
@@ -114,7 +115,7 @@ class OccupancyGrid:
         step_field = self._step * inv
         active = np.arange(px.size)
         ax, ay, adx, ady, at = px, py, dx, dy, t.copy()
-        for iteration in range(400):
+        for iteration in range(SPHERE_STEPS):
             j = (ax + at * adx).astype(np.int32)
             i = (ay + at * ady).astype(np.int32)
             np.clip(j, 0, cols - 1, out=j)
@@ -129,5 +130,16 @@ class OccupancyGrid:
                     if active.size == 0:
                         break
         if active.size:
-            t[active] = at
+            # The few rays still going graze along walls, where sphere steps are tiny: finish them
+            # with one dense march of half-cell samples, all of them at once.
+            samples = np.arange(0, float(limit) + 1, 0.5, dtype=np.float32)
+            occupied = self.occupied.ravel()
+            for chunk in range(0, active.size, 256):
+                sl = slice(chunk, chunk + 256)
+                tt = at[sl, None] + samples[None, :]
+                j = np.clip((ax[sl, None] + tt * adx[sl, None]).astype(np.int32), 0, cols - 1)
+                i = np.clip((ay[sl, None] + tt * ady[sl, None]).astype(np.int32), 0, rows - 1)
+                hit = occupied[i * cols + j] | (tt >= limit)
+                first = hit.argmax(axis=1)
+                t[active[sl]] = tt[np.arange(tt.shape[0]), first]
         return np.minimum(t * np.float32(self.resolution), np.float32(max_range)).reshape(shape)

@@ -99,7 +99,7 @@ class ArenaMap(_Strict):
     hidden_walls: list[list[Point]] = []
     blocks: list[Block] = []
     fiducials: list[Fiducial] = []
-    wall_height: float = Field(0.30, gt=0, description="height of every wall and obstacle")
+    wall_height: float = Field(0.50, gt=0, description="height of every wall and obstacle (above the camera)")
     source: str = Field("", exclude=True)
 
     @field_validator("obstacles", "hidden_walls")

@@ -1,4 +1,83 @@
 # The RSS 2015 Grand Challenge robot (Team 6 design document; figures from shared/reference/ROBOT.md).
+# Frames: the robot frame has x forward, y left, origin at the centre of the square base, which is
+# also the midpoint of the wheel axle; z is up from the floor. Angles in radians, lengths in metres.
 name: rss2015
-description: Square base with a 2-DOF arm and gripper, a hopper that stacks a 3x2 tower, sonars, bumpers and an RGB-D camera.
+description: Square base with a 2-DOF arm and gripper, a hopper that stacks a 3x2 tower, four sonars, bumpers and an RGB-D camera.
 capabilities: [drive, encoders, sonars, bumpers, camera, depth, arm, gripper, hopper]
+
+footprint_side: 0.378
+mass_kg: 6.0
+
+drive:
+  wheel_radius: 0.0628        # one odometry file uses 0.0625
+  wheel_base: 0.430           # one odometry file uses 0.428
+  ticks_per_rev: 131000       # 2000 counts x 65.5 gear ratio
+  pwm_max: 255
+  max_wheel_speed: 7.95       # rad/s at full PWM (about 0.5 m/s)
+  deadband_pwm: 18            # below this the motors do not turn
+  motor_time_constant_s: 0.12 # first-order lag from PWM to wheel speed
+  traction_force_n: 30.0      # friction the wheels can push with before they slip
+  speed_limit: 0.4            # m/s, the cap missions should respect
+
+sonars:
+  - {name: left_front, x: 0.10, y: 0.189, theta: 1.5708}
+  - {name: left_rear, x: -0.10, y: 0.189, theta: 1.5708}
+  - {name: front_left, x: 0.189, y: 0.08, theta: 0.0}
+  - {name: front_right, x: 0.189, y: -0.08, theta: 0.0}
+sonar:
+  min_range: 0.15
+  max_range: 6.0
+  beam_width: 0.35            # full cone angle
+  noise_sd: 0.01              # plus noise_rel of the range
+  noise_rel: 0.01
+  ranging_time_s: 0.07
+  dropout: 0.01               # chance a reading is lost (NaN)
+
+bumpers: [front_left, front_right, gripper]
+
+camera:
+  x: 0.12
+  y: 0.0
+  z: 0.32
+  pitch: 0.30                 # tilted down
+  hfov: 1.0123                # 58 deg
+  vfov: 0.7854                # 45 deg
+  width: 160
+  height: 120
+  depth_min: 0.8
+  depth_max: 3.5
+  depth_noise: 0.003          # metres at 1 m; grows with the square of the range
+  pixel_noise: 3.0            # standard deviation, 0-255 scale
+
+arm:
+  shoulder_x: 0.17            # shoulder joint, robot frame
+  shoulder_z: 0.20
+  l1: 0.26                    # shoulder to elbow (teams give 0.25-0.27)
+  l2: 0.15                    # elbow to gripper tip (teams give 0.12-0.18)
+  max_rate: 3.0               # rad/s a servo turns at most
+  # pulse width (us) to joint angle (rad): phi0 from the floor plane to link 1, phi1 from link 1 to link 2
+  shoulder_table: [[550, -0.70], [1000, 0.10], [1500, 0.95], [2000, 1.85], [2400, 2.60]]
+  elbow_table: [[575, 0.0], [1000, 0.70], [1500, 1.45], [2000, 2.20], [2250, 2.60]]
+  gripper_open_us: 2000
+  gripper_closed_us: 1650
+  grip_zone: 0.035            # a block's centre must be this close to the tip, horizontally, as the gripper closes
+  funnel_x: -0.02             # the funnel's mouth above the base, robot frame
+  funnel_z: 0.42
+  funnel_radius: 0.09
+
+hopper:
+  columns: 2
+  column_height: 3
+  x: -0.235                   # the columns' centre, behind the base (robot frame)
+  column_spacing: 0.056
+  flipper_a_us: 1200          # position A: the block falls to the right column
+  flipper_b_us: 1800          # position B: the left column
+  door_closed_us: 1000
+  door_open_us: 2000
+  flipper_delay_s: 2.0        # "a few seconds" after each release the flipper changes side
+
+pid:
+  heading: {kp: 2.0, ki: 0.0, kd: 0.1}
+  distance: {kp: 0.8, ki: 0.0, kd: 0.0}
+  wall: {kp: 2.5, ki: 0.0, kd: 0.4}
+  servo: {kp: 0.004, ki: 0.0, kd: 0.0005}

@@ -81,4 +81,4 @@ fiducials:
 - {x: 4.55, y: 2.0694, top_colour: red, bottom_colour: yellow, top_radius: 0.055, bottom_radius: 0.055}
 - {x: 2.5179, y: 2.95, top_colour: blue, bottom_colour: red, top_radius: 0.055, bottom_radius: 0.055}
 - {x: 0.05, y: 1.5381, top_colour: orange, bottom_colour: blue, top_radius: 0.055, bottom_radius: 0.055}
-wall_height: 0.3
+wall_height: 0.5

@@ -1,0 +1,230 @@
+"""An RGB + depth renderer of the 2.5-D world seen from the camera's mounting pose.
+
+Walls are prisms of the arena's wall height on a flat floor; blocks are 5 cm boxes (stacks are
+taller boxes); fiducials are two stacked balls. Every pixel's ray is fixed in the robot frame, so
+per frame the work is: one batched wall cast over a fan of bearings (interpolated per pixel), a
+floor-plane hit, and exact ray-box and ray-sphere tests for the few objects in view. Brightness
+varies frame to frame, pixels get noise, and depth is valid only in the depth camera's range.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import scipy.sparse
+
+from ..hal.profiles import CameraSpec
+from ..maps.model import BLOCK_SIZE_M
+from .world import SimWorld
+
+COLOURS_RGB = {
+    "red": (200, 30, 35),
+    "blue": (30, 60, 190),
+    "yellow": (225, 205, 40),
+    "orange": (235, 120, 20),
+    "green": (40, 160, 60),
+}
+WALL_RGB = np.array((208, 206, 200), np.float32)
+FLOOR_RGB = np.array((96, 90, 84), np.float32)
+BACKGROUND_RGB = np.array((45, 45, 50), np.float32)
+_PALETTE = np.stack([BACKGROUND_RGB, FLOOR_RGB, WALL_RGB]).astype(np.float32)
+FIDUCIAL_BOTTOM_Z = 0.24  # centre height of the lower ball
+MAX_OBJECT_RANGE = 5.0
+
+
+class CameraRenderer:
+    def __init__(self, world: SimWorld, spec: CameraSpec):
+        self.world = world
+        self.spec = spec
+        u = (np.arange(spec.width, dtype=np.float32) + 0.5 - spec.width / 2) / np.float32(spec.fx)
+        v = (np.arange(spec.height, dtype=np.float32) + 0.5 - spec.height / 2) / np.float32(spec.fy)
+        xn, yn = np.meshgrid(u, v)
+        cp, sp = math.cos(spec.pitch), math.sin(spec.pitch)
+        # ray directions in the robot frame (x forward, y left, z up), scaled so that the parameter
+        # along a ray is the depth along the camera's optical axis
+        self.dx = (cp - yn * sp).astype(np.float32)
+        self.dy = (-xn).astype(np.float32)
+        self.dz = (-sp - yn * cp).astype(np.float32)
+        self.hnorm = np.hypot(self.dx, self.dy)
+        self.bearing = np.arctan2(self.dy, self.dx).astype(np.float32)
+        lo, hi = float(self.bearing.min()), float(self.bearing.max())
+        self.fan = np.linspace(lo, hi, max(64, spec.width + 1)).astype(np.float32)
+        # the fan is fixed in the robot frame, so each pixel's place between two fan rays is too
+        pos = (self.bearing - lo) / (hi - lo) * (len(self.fan) - 1)
+        fan_i = np.clip(pos.astype(np.int32), 0, len(self.fan) - 2).ravel()
+        fan_f = (pos.ravel() - fan_i).astype(np.float32)
+        rows = np.repeat(np.arange(fan_i.size), 2)
+        cols = np.stack([fan_i, fan_i + 1], axis=1).ravel()
+        weights = np.stack([1 - fan_f, fan_f], axis=1).ravel()
+        self._lerp = scipy.sparse.csr_matrix((weights, (rows, cols)), shape=(fan_i.size, len(self.fan)))
+        with np.errstate(divide="ignore"):
+            self.s_floor = np.where(self.dz < -1e-6, spec.z / np.maximum(-self.dz, 1e-9), np.inf).astype(np.float32)
+        # Noise is drawn once into banks four frames long; each frame reads them at a random offset,
+        # which costs a slice instead of tens of thousands of fresh normal samples per frame.
+        n = spec.width * spec.height
+        self._rgb_noise = world.rng.normal(0.0, spec.pixel_noise, 4 * n * 3).astype(np.float32)
+        self._depth_noise = world.rng.normal(0.0, 1.0, 4 * n).astype(np.float32)
+        gx, gy = np.gradient(world.grid.distance)
+        self._normals = (gy, gx)  # d(distance)/dx is along columns, /dy along rows
+
+    def camera_origin(self) -> tuple[float, float, float, float]:
+        px, py, th = self.world.pose
+        c, s = math.cos(th), math.sin(th)
+        return px + c * self.spec.x - s * self.spec.y, py + s * self.spec.x + c * self.spec.y, self.spec.z, th
+
+    def render(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb uint8 H x W x 3, depth float32 H x W with NaN where invalid)."""
+        w = self.world
+        spec = self.spec
+        cx, cy, cz, th = self.camera_origin()
+        wall_h = w.arena.wall_height
+        fan_angles = self.fan + np.float32(th)
+        fan_d = w.segments.cast(cx, cy, fan_angles, 8.0)
+        fan_shade = self._wall_shade(cx, cy, fan_angles, fan_d)
+        both = self._lerp @ np.stack([fan_d, fan_shade], axis=1)
+        d_h = both[:, 0].reshape(self.bearing.shape).astype(np.float32)
+        wall_shade = both[:, 1].reshape(self.bearing.shape).astype(np.float32)
+        s_wall = d_h / self.hnorm
+        z_wall = cz + s_wall * self.dz
+        wall = (s_wall < self.s_floor) & (z_wall <= wall_h)
+        floor = ~wall & np.isfinite(self.s_floor)
+        depth = np.where(wall, s_wall, np.where(floor, self.s_floor, np.inf)).astype(np.float32)
+        label = floor.astype(np.uint8) + 2 * wall.astype(np.uint8)  # 0 background, 1 floor, 2 wall
+        rgb = _PALETTE[label]
+        rgb *= np.where(wall, wall_shade, np.float32(1.0))[..., None]
+        # world-frame horizontal ray directions
+        c, s = np.float32(math.cos(th)), np.float32(math.sin(th))
+        wx = c * self.dx - s * self.dy
+        wy = s * self.dx + c * self.dy
+        self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
+        gain = 1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting)
+        attenuation = 1.0 / (1.0 + 0.06 * np.minimum(depth, 6.0))
+        rgb *= (gain * attenuation)[..., None]
+        n = depth.size
+        k = int(w.rng.integers(0, 3 * n))
+        rgb += self._rgb_noise[3 * k : 3 * (k + n)].reshape(rgb.shape)
+        image = cv2.convertScaleAbs(rgb)  # saturating float to uint8 (noise below 0 folds back: harmless)
+        valid = np.isfinite(depth) & (depth >= spec.depth_min) & (depth <= spec.depth_max)
+        finite = np.where(valid, depth, 0.0)
+        noisy = finite + self._depth_noise[k : k + n].reshape(depth.shape) * spec.depth_noise * finite * finite
+        return image, np.where(valid, noisy, np.nan).astype(np.float32)
+
+    def _wall_shade(self, cx: float, cy: float, angles: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """Lambert-like shading of the wall each fan ray meets, from the distance field's gradient
+        just in front of the wall, so that faces at different angles read as different greys."""
+        grid = self.world.grid
+        back = np.maximum(dist - 1.5 * grid.resolution, 0.0)
+        i, j = grid.to_cell(cx + back * np.cos(angles), cy + back * np.sin(angles))
+        nx, ny = self._normals[0][i, j], self._normals[1][i, j]
+        norm = np.hypot(nx, ny) + 1e-9
+        light = (nx * 0.6 + ny * 0.8) / norm
+        return (0.82 + 0.18 * light).astype(np.float32)
+
+    def _objects(self):
+        """(x, y, angle, half length, bottom, top, kind, colour) of every box and ball that could be seen."""
+        w = self.world
+        for blk in w.blocks.values():
+            x, y = blk.body.position
+            yield x, y, blk.body.angle, BLOCK_SIZE_M * blk.size / 2, 0.0, BLOCK_SIZE_M, "box", blk.colour
+        for stack in w.stacks:
+            x, y = stack.body.position
+            yield (
+                x,
+                y,
+                stack.body.angle,
+                BLOCK_SIZE_M / 2,
+                0.0,
+                BLOCK_SIZE_M * len(stack.colours),
+                "box",
+                stack.colours[0],
+            )
+        for f in w.arena.fiducials:
+            z0 = FIDUCIAL_BOTTOM_Z
+            z1 = z0 + f.bottom_radius + f.top_radius
+            yield f.x, f.y, 0.0, f.bottom_radius, z0 - f.bottom_radius, z0 + f.bottom_radius, "ball", f.bottom_colour
+            yield f.x, f.y, 0.0, f.top_radius, z1 - f.top_radius, z1 + f.top_radius, "ball", f.top_colour
+
+    def _draw_objects(self, rgb, depth, cx, cy, cz, th, wx, wy) -> None:
+        objects = list(self._objects())
+        if not objects:
+            return
+        arr = np.array([o[:6] for o in objects], np.float64)
+        windows = self._windows(arr, cx, cy, cz, th)
+        order = np.argsort(np.hypot(arr[:, 0] - cx, arr[:, 1] - cy))
+        for k in order:
+            if windows[k] is None:
+                continue
+            x, y, ang, half, bottom, top, kind, colour = objects[k]
+            if kind == "box":
+                self._box(rgb, depth, windows[k], x - cx, y - cy, ang, half, top, cz, colour, wx, wy)
+            else:
+                self._ball(rgb, depth, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
+
+    def _box(self, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
+        rs, cs = window
+        ca, sa = math.cos(ang), math.sin(ang)
+        ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y  # ray origin in the box's frame
+        dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
+        dx = ca * dxw + sa * dyw
+        dy = -sa * dxw + ca * dyw
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tx1, tx2 = (-half_len - ox) / dx, (half_len - ox) / dx
+            ty1, ty2 = (-BLOCK_SIZE_M / 2 - oy) / dy, (BLOCK_SIZE_M / 2 - oy) / dy
+            tz1, tz2 = (0.0 - cz) / dzw, (height - cz) / dzw
+        near = np.stack([np.minimum(tx1, tx2), np.minimum(ty1, ty2), np.minimum(tz1, tz2)])
+        far = np.minimum(np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2)), np.maximum(tz1, tz2))
+        t_in = near.max(axis=0)
+        sub_depth = depth[rs, cs]
+        hit = (far >= t_in) & (t_in > 0) & (t_in < sub_depth)
+        if not hit.any():
+            return
+        face = near.argmax(axis=0)[hit]
+        shade = np.where(face == 2, 1.15, np.where(face == 0, 1.0, 0.82)).astype(np.float32)
+        sub_rgb = rgb[rs, cs]
+        sub_rgb[hit] = np.asarray(COLOURS_RGB[colour], np.float32) * shade[:, None]
+        sub_depth[hit] = t_in[hit]
+
+    def _ball(self, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
+        rs, cs = window
+        dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
+        ox, oy, oz = -ox_, -oy_, -oz_  # the camera relative to the ball's centre
+        a = dxw * dxw + dyw * dyw + dzw * dzw
+        b = 2 * (ox * dxw + oy * dyw + oz * dzw)
+        c = ox * ox + oy * oy + oz * oz - r * r
+        disc = b * b - 4 * a * c
+        with np.errstate(invalid="ignore"):
+            t = (-b - np.sqrt(disc)) / (2 * a)
+        sub_depth = depth[rs, cs]
+        hit = (disc > 0) & (t > 0) & (t < sub_depth)
+        if not hit.any():
+            return
+        rgb[rs, cs][hit] = COLOURS_RGB[colour]
+        sub_depth[hit] = t[hit]
+
+    def _windows(self, arr: np.ndarray, cx: float, cy: float, cz: float, th: float) -> list:
+        """For every object, the image rows and columns it can cover (None when out of view)."""
+        spec = self.spec
+        n = len(arr)
+        corners = np.array([(sx, sy, sz) for sx in (-1, 1) for sy in (-1, 1) for sz in (0, 1)], np.float64)
+        radius = arr[:, 3:4] * 1.5
+        px = arr[:, 0:1] + corners[None, :, 0] * radius - cx
+        py = arr[:, 1:2] + corners[None, :, 1] * radius - cy
+        pz = np.where(corners[None, :, 2] > 0, arr[:, 5:6], arr[:, 4:5]) - cz
+        c, s = math.cos(th), math.sin(th)
+        rx, ry = c * px + s * py, -s * px + c * py
+        cp, sp = math.cos(spec.pitch), math.sin(spec.pitch)
+        zc = cp * rx - sp * pz
+        visible = (zc > 0.01).any(axis=1) & (np.hypot(arr[:, 0] - cx, arr[:, 1] - cy) < MAX_OBJECT_RANGE)
+        zc = np.maximum(zc, 0.01)
+        u = -ry / zc * spec.fx + spec.width / 2
+        v = (-sp * rx - cp * pz) / zc * spec.fy + spec.height / 2
+        u0 = np.maximum(0, np.floor(u.min(axis=1)) - 1).astype(int)
+        u1 = np.minimum(spec.width, np.ceil(u.max(axis=1)) + 1).astype(int)
+        v0 = np.maximum(0, np.floor(v.min(axis=1)) - 1).astype(int)
+        v1 = np.minimum(spec.height, np.ceil(v.max(axis=1)) + 1).astype(int)
+        out: list = [None] * n
+        for k in np.nonzero(visible & (u0 < u1) & (v0 < v1))[0]:
+            out[k] = (slice(v0[k], v1[k]), slice(u0[k], u1[k]))
+        return out
