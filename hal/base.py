@@ -18,6 +18,7 @@ class Hal:
     clock: Clock
     devices: dict[str, Any] = field(default_factory=dict)
     name: str = "hal"
+    world: Any = None  # the simulated world behind a sim backend: truth for scoring and tests, never for skills
 
     def stop_all(self) -> None:
         for device in self.devices.values():

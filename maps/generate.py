@@ -18,7 +18,8 @@ from .grid import OccupancyGrid
 from .model import COLOURS, ArenaMap, Block, Bounds, Fiducial, Pose, Site
 
 ROBOT_CLEARANCE_M = 0.21  # half the 0.378 m footprint plus margin: the centre must stay this far from walls
-PICKUP_REACH_M = 0.45  # the robot's centre must get this close to a block to pick it up
+PICKUP_REACH_M = 0.35  # the robot's centre must get this close to a block to pick it up
+BLOCK_CLEARANCE_M = 0.04  # and the block must stand this far from any wall for the gripper's jaws
 SITE_CLEARANCE_M = 0.45
 
 
@@ -75,7 +76,7 @@ def reach_report(arena: ArenaMap) -> list[str]:
     to_reach = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * grid.resolution
     for n, b in enumerate(arena.blocks):
         i, j = grid.to_cell(b.x, b.y)
-        if to_reach[i, j] > PICKUP_REACH_M:
+        if to_reach[i, j] > PICKUP_REACH_M or grid.distance[i, j] < BLOCK_CLEARANCE_M:
             problems.append(f"block {n} ({b.colour} at {b.x:.2f}, {b.y:.2f}) cannot be reached")
     return problems
 

@@ -6,9 +6,9 @@ Obstacles are the prior map's polygons; `hidden_walls` exist in the world but no
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
@@ -87,6 +87,9 @@ def _ccw(points: list[Point]) -> list[Point]:
     return [(float(x), float(y)) for x, y in ring]
 
 
+Polygon_ = Annotated[list[Point], AfterValidator(_ccw)]  # counter-clockwise, at least 3 points, some area
+
+
 class ArenaMap(_Strict):
     """A whole arena. `source` says which file it came from (not written back)."""
 
@@ -95,17 +98,12 @@ class ArenaMap(_Strict):
     bounds: Bounds
     start: Pose = Pose(x=0.0, y=0.0)
     sites: list[Site] = []
-    obstacles: list[list[Point]] = []
-    hidden_walls: list[list[Point]] = []
+    obstacles: list[Polygon_] = []
+    hidden_walls: list[Polygon_] = []
     blocks: list[Block] = []
     fiducials: list[Fiducial] = []
     wall_height: float = Field(0.50, gt=0, description="height of every wall and obstacle (above the camera)")
     source: str = Field("", exclude=True)
-
-    @field_validator("obstacles", "hidden_walls")
-    @classmethod
-    def _orient(cls, polygons: list[list[Point]]) -> list[list[Point]]:
-        return [_ccw(p) for p in polygons]
 
     def walls(self, include_hidden: bool) -> list[list[Point]]:
         """Every wall polygon: the prior map's, and the hidden ones when asked (simulation truth)."""

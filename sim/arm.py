@@ -22,11 +22,13 @@ def angle_to_pulse(table: list[tuple[float, float]], angle: float) -> float:
 
 
 def tip_position(arm: ArmSpec, phi0: float, phi1: float) -> tuple[float, float]:
-    """Gripper tip (x forward, z up) in the robot frame. phi0 is link 1 from the floor plane; phi1 is
-    link 2 from link 1, so link 2 points at phi0 + phi1 (the design document's convention)."""
+    """Gripper tip (x forward, z up) in the robot frame.
+
+    The design document's convention: phi0 is link 1's angle below the horizontal (towards the
+    ground) and phi1 link 2's further bend, so link 2 points phi0 + phi1 below the horizontal."""
     ex = arm.shoulder_x + arm.l1 * math.cos(phi0)
-    ez = arm.shoulder_z + arm.l1 * math.sin(phi0)
-    return ex + arm.l2 * math.cos(phi0 + phi1), ez + arm.l2 * math.sin(phi0 + phi1)
+    ez = arm.shoulder_z - arm.l1 * math.sin(phi0)
+    return ex + arm.l2 * math.cos(phi0 + phi1), ez - arm.l2 * math.sin(phi0 + phi1)
 
 
 class SimArm:

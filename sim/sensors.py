@@ -66,4 +66,4 @@ def read_bumpers(world: SimWorld) -> BumperReading:
 
 def read_encoders(world: SimWorld) -> EncoderReading:
     left, right = world.encoder_ticks
-    return EncoderReading(world.time, int(math.floor(left)), int(math.floor(right)))
+    return EncoderReading(world.time, math.floor(left), math.floor(right))

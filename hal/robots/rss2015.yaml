@@ -55,8 +55,11 @@ arm:
   l1: 0.26                    # shoulder to elbow (teams give 0.25-0.27)
   l2: 0.15                    # elbow to gripper tip (teams give 0.12-0.18)
   max_rate: 3.0               # rad/s a servo turns at most
-  # pulse width (us) to joint angle (rad): phi0 from the floor plane to link 1, phi1 from link 1 to link 2
-  shoulder_table: [[550, -0.70], [1000, 0.10], [1500, 0.95], [2000, 1.85], [2400, 2.60]]
+  # pulse width (us) to joint angle (rad), in the design document's convention: phi0 is link 1's
+  # angle below the horizontal (towards the ground), phi1 link 2's further bend from link 1, and the
+  # inverse kinematics' z is measured downwards from the shoulder. phi0 = -1.57 points straight up;
+  # about -2.8 reaches back over the funnel.
+  shoulder_table: [[550, -3.00], [1000, -2.10], [1500, -1.10], [2000, -0.10], [2400, 0.75]]
   elbow_table: [[575, 0.0], [1000, 0.70], [1500, 1.45], [2000, 2.20], [2250, 2.60]]
   gripper_open_us: 2000
   gripper_closed_us: 1650

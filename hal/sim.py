@@ -1,0 +1,157 @@
+"""The HAL backend over the simulated world: devices that read and command `sim.SimWorld`, and a
+simulated clock whose waiting steps the physics. Sensors are sampled when read."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from ..maps.model import ArenaMap
+from ..sim.camera import CameraRenderer
+from ..sim.faults import Faults
+from ..sim.sensors import SonarModel, read_bumpers, read_encoders
+from ..sim.world import SimWorld
+from .base import Hal
+from .clock import SimClock
+from .interfaces import ArmState, BumperReading, CameraFrame, EncoderReading, HopperState, SonarReading
+from .profiles import RobotProfile
+
+
+class SimDrive:
+    def __init__(self, world: SimWorld):
+        self.world = world
+        self.drive = world.profile.drive
+
+    def set_pwm(self, left: int, right: int) -> None:
+        m = self.drive.pwm_max
+        self.world.motors.pwm = [float(max(-m, min(m, left))), float(max(-m, min(m, right)))]
+
+    def set_velocity(self, left: float, right: float) -> None:
+        """Open-loop: the PWM that gives this wheel speed in steady state (through the deadband)."""
+        d = self.drive
+
+        def pwm(w: float) -> float:
+            if abs(w) < 1e-6:
+                return 0.0
+            frac = min(1.0, abs(w) / d.max_wheel_speed)
+            return math.copysign(d.deadband_pwm + frac * (d.pwm_max - d.deadband_pwm), w)
+
+        self.world.motors.pwm = [pwm(left), pwm(right)]
+
+    def stop(self) -> None:
+        self.world.motors.pwm = [0.0, 0.0]
+
+
+class SimEncoders:
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def read(self) -> EncoderReading:
+        return read_encoders(self.world)
+
+
+class SimSonars:
+    def __init__(self, world: SimWorld):
+        self.model = SonarModel(world)
+        self.mounts = self.model.mounts
+
+    def read(self) -> SonarReading:
+        return self.model.read()
+
+
+class SimBumpers:
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def read(self) -> BumperReading:
+        return read_bumpers(self.world)
+
+
+class SimCamera:
+    """Renders on read; a dropped frame (fault injection) reads as None."""
+
+    def __init__(self, world: SimWorld, width: int | None = None, height: int | None = None):
+        spec = world.profile.camera
+        if width and height:
+            spec = spec.at_resolution(width, height)
+        self.spec = spec
+        self.world = world
+        self.renderer = CameraRenderer(world, spec)
+        self.seq = 0
+
+    def read(self) -> CameraFrame | None:
+        self.seq += 1
+        if self.world.rng.random() < self.world.faults.camera_drop:
+            return None
+        rgb, depth = self.renderer.render()
+        return CameraFrame(
+            self.world.time, self.seq, rgb, depth if self.world.profile.has("depth") else None, self.spec
+        )
+
+
+class SimArm:
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def command(self, shoulder_us: float, elbow_us: float, gripper_us: float) -> None:
+        self.world.arm.command(shoulder_us, elbow_us, gripper_us)
+
+    def read(self) -> ArmState:
+        s, e, g = self.world.arm.pulses
+        return ArmState(self.world.time, s, e, g, self.world.held is not None)
+
+    def stop(self) -> None:
+        """Hold where the servos are now."""
+        self.world.arm.command(*self.world.arm.pulses)
+
+
+class SimHopper:
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def set_flipper(self, position: Literal["A", "B"]) -> None:
+        self.world.hopper.flipper = position
+
+    def set_door(self, open_: bool) -> None:
+        self.world.set_door(open_)
+
+    def read(self) -> HopperState:
+        h = self.world.hopper
+        return HopperState(self.world.time, h.flipper, h.door_open, tuple(len(c) for c in h.columns))
+
+
+class SimChannel:
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def set_rear_wall(self, open_: bool) -> None:
+        self.world.set_rear_wall(open_)
+
+    def count(self) -> int:
+        return len(self.world.channel)
+
+
+def make_sim_hal(
+    arena: ArenaMap,
+    profile: RobotProfile,
+    seed: int = 0,
+    faults: Faults | None = None,
+    camera_size: tuple[int, int] | None = None,
+) -> Hal:
+    """A HAL whose devices are the simulated robot's, with the world reachable as `hal.world`."""
+    world = SimWorld(arena, profile, seed, faults)
+    devices: dict[str, object] = {
+        "drive": SimDrive(world),
+        "encoders": SimEncoders(world),
+        "sonars": SimSonars(world),
+        "bumpers": SimBumpers(world),
+    }
+    if profile.camera is not None:
+        devices["camera"] = SimCamera(world, *(camera_size or (None, None)))
+    if profile.arm is not None:
+        devices["arm"] = SimArm(world)
+    if profile.hopper is not None:
+        devices["hopper"] = SimHopper(world)
+    if profile.channel is not None:
+        devices["channel"] = SimChannel(world)
+    return Hal(SimClock(advance=world.step_until), devices, name="sim", world=world)
