@@ -91,7 +91,7 @@ def test_generated_arenas_are_like_the_challenge_and_reachable(seed):
 
 def test_reach_report_finds_an_unreachable_block():
     arena = generate_arena(1)
-    boxed = arena.model_copy(update={"blocks": [*arena.blocks, arena.blocks[0].model_copy(update={"x": 0.02, "y": 0.02})]})
+    boxed = arena.model_copy(update={"blocks": [*arena.blocks, arena.blocks[0].model_copy(update={"x": 0.01, "y": 0.01})]})
     assert any("cannot be reached" in p for p in reach_report(boxed))
 
 
