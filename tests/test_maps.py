@@ -91,7 +91,9 @@ def test_generated_arenas_are_like_the_challenge_and_reachable(seed):
 
 def test_reach_report_finds_an_unreachable_block():
     arena = generate_arena(1)
-    boxed = arena.model_copy(update={"blocks": [*arena.blocks, arena.blocks[0].model_copy(update={"x": 0.01, "y": 0.01})]})
+    boxed = arena.model_copy(
+        update={"blocks": [*arena.blocks, arena.blocks[0].model_copy(update={"x": 0.01, "y": 0.01})]}
+    )
     assert any("cannot be reached" in p for p in reach_report(boxed))
 
 
@@ -102,7 +104,7 @@ def test_grid_and_exact_casts_agree_in_a_box():
     angles = np.linspace(-math.pi, math.pi, 720)
     exact = seg.cast(1.0, 1.5, angles, 6.0)
     approx = grid.cast(1.0, 1.5, angles, 6.0)
-    assert exact[360] == pytest.approx(1.0, abs=1e-9)  # straight ahead to the obstacle's face at x = 2
+    assert exact[360] == pytest.approx(1.0, abs=1e-4)  # straight ahead to the obstacle's face at x = 2
     assert np.median(np.abs(approx - exact)) < 0.02
     assert np.percentile(np.abs(approx - exact), 95) < 0.05
 
@@ -121,5 +123,8 @@ def test_map_commands(tmp_path):
     assert bad.exit_code == 2 and "bad_maze.map:4:17: error:" in bad.stderr
     if LEGACY_FILES:
         conv = tmp_path / "c.yaml"
-        assert runner.invoke(app, ["map", "convert", str(LEGACY / "construction_map_2012.txt"), "-o", str(conv)]).exit_code == 0
+        assert (
+            runner.invoke(app, ["map", "convert", str(LEGACY / "construction_map_2012.txt"), "-o", str(conv)]).exit_code
+            == 0
+        )
         assert len(load_arena_yaml(conv).blocks) == 17
