@@ -106,9 +106,9 @@ class CameraRenderer:
         k = int(w.rng.integers(0, 3 * n))
         rgb += self._rgb_noise[3 * k : 3 * (k + n)].reshape(rgb.shape)
         image = cv2.convertScaleAbs(rgb)  # saturating float to uint8 (noise below 0 folds back: harmless)
-        valid = np.isfinite(depth) & (depth >= spec.depth_min) & (depth <= spec.depth_max)
-        finite = np.where(valid, depth, 0.0)
+        finite = np.where(np.isfinite(depth), depth, np.float32(0.0))
         noisy = finite + self._depth_noise[k : k + n].reshape(depth.shape) * spec.depth_noise * finite * finite
+        valid = np.isfinite(depth) & (noisy >= spec.depth_min) & (noisy <= spec.depth_max)
         return image, np.where(valid, noisy, np.nan).astype(np.float32)
 
     def _wall_shade(self, cx: float, cy: float, angles: np.ndarray, dist: np.ndarray) -> np.ndarray:

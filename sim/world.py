@@ -395,7 +395,7 @@ class SimWorld:
 
     def _channel_capture(self) -> None:
         spec = self.profile.channel
-        if len(self.channel) >= spec.capacity:
+        if self.channel_open or len(self.channel) >= spec.capacity:  # open: the blocks are being laid down
             return
         for blk in list(self.blocks.values()):
             rx, ry = self.to_robot(*blk.body.position)
