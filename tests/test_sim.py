@@ -96,7 +96,7 @@ def red_mask(rgb):
 
 def test_a_red_block_one_metre_ahead_shows_where_and_as_far_as_expected():
     cam_x = RSS.camera.x
-    hal, world = sim(open_arena(blocks=[Block(x=1.0 + cam_x + 1.0, y=1.5, colour="red")]))
+    hal, _ = sim(open_arena(blocks=[Block(x=1.0 + cam_x + 1.0, y=1.5, colour="red")]))
     frame = hal.devices["camera"].read()
     mask = red_mask(frame.rgb)
     _ys, xs = np.nonzero(mask)
