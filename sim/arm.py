@@ -15,6 +15,10 @@ def pulse_to_angle(table: list[tuple[float, float]], pulse_us: float) -> float:
     return float(np.interp(pulse_us, pulses, angles))
 
 
+def _clamp(value: float, limit: float) -> float:
+    return -limit if value < -limit else limit if value > limit else value
+
+
 def angle_to_pulse(table: list[tuple[float, float]], angle: float) -> float:
     pairs = sorted(table, key=lambda p: p[1])
     pulses, angles = zip(*pairs, strict=True)
@@ -46,17 +50,28 @@ class SimArm:
         self.gripper_us = arm.gripper_open_us
         self.gripper_rate_us = abs(arm.gripper_open_us - arm.gripper_closed_us) / 0.3  # about 0.3 s to close
 
+        self._goal = (self.phi0, self.phi1)
+        self.moving = False
+
     def command(self, shoulder_us: float, elbow_us: float, gripper_us: float) -> None:
         self.target = [float(shoulder_us), float(elbow_us), float(gripper_us)]
+        self._goal = (
+            pulse_to_angle(self.spec.shoulder_table, shoulder_us),
+            pulse_to_angle(self.spec.elbow_table, elbow_us),
+        )
+        self.moving = True
 
     def step(self, dt: float) -> None:
+        """Move each servo towards its goal at its top rate (plain floats: this runs every physics step)."""
+        if not self.moving:
+            return
         rate = self.spec.max_rate * dt
-        goal0 = pulse_to_angle(self.spec.shoulder_table, self.target[0])
-        goal1 = pulse_to_angle(self.spec.elbow_table, self.target[1])
-        self.phi0 += float(np.clip(goal0 - self.phi0, -rate, rate))
-        self.phi1 += float(np.clip(goal1 - self.phi1, -rate, rate))
-        g = self.gripper_rate_us * dt
-        self.gripper_us += float(np.clip(self.target[2] - self.gripper_us, -g, g))
+        d0, d1 = self._goal[0] - self.phi0, self._goal[1] - self.phi1
+        dg = self.target[2] - self.gripper_us
+        self.phi0 += _clamp(d0, rate)
+        self.phi1 += _clamp(d1, rate)
+        self.gripper_us += _clamp(dg, self.gripper_rate_us * dt)
+        self.moving = abs(d0) > rate or abs(d1) > rate or abs(dg) > self.gripper_rate_us * dt
 
     @property
     def pulses(self) -> tuple[float, float, float]:

@@ -13,7 +13,6 @@ import math
 
 import cv2
 import numpy as np
-import scipy.sparse
 
 from ..hal.profiles import CameraSpec
 from ..maps.model import BLOCK_SIZE_M
@@ -30,6 +29,7 @@ WALL_RGB = np.array((208, 206, 200), np.float32)
 FLOOR_RGB = np.array((96, 90, 84), np.float32)
 BACKGROUND_RGB = np.array((45, 45, 50), np.float32)
 _PALETTE = np.stack([BACKGROUND_RGB, FLOOR_RGB, WALL_RGB]).astype(np.float32)
+_CHANNEL_LUTS = [np.pad(_PALETTE[:, c], (0, 253)).astype(np.float32).reshape(256, 1) for c in range(3)]
 FIDUCIAL_BOTTOM_Z = 0.24  # centre height of the lower ball
 MAX_OBJECT_RANGE = 5.0
 
@@ -50,15 +50,11 @@ class CameraRenderer:
         self.hnorm = np.hypot(self.dx, self.dy)
         self.bearing = np.arctan2(self.dy, self.dx).astype(np.float32)
         lo, hi = float(self.bearing.min()), float(self.bearing.max())
-        self.fan = np.linspace(lo, hi, max(64, spec.width + 1)).astype(np.float32)
+        self.fan = np.linspace(lo, hi, max(48, spec.width // 2 + 1)).astype(np.float32)  # one ray per 2 columns
         # the fan is fixed in the robot frame, so each pixel's place between two fan rays is too
         pos = (self.bearing - lo) / (hi - lo) * (len(self.fan) - 1)
-        fan_i = np.clip(pos.astype(np.int32), 0, len(self.fan) - 2).ravel()
-        fan_f = (pos.ravel() - fan_i).astype(np.float32)
-        rows = np.repeat(np.arange(fan_i.size), 2)
-        cols = np.stack([fan_i, fan_i + 1], axis=1).ravel()
-        weights = np.stack([1 - fan_f, fan_f], axis=1).ravel()
-        self._lerp = scipy.sparse.csr_matrix((weights, (rows, cols)), shape=(fan_i.size, len(self.fan)))
+        self._fan_map = pos.astype(np.float32)  # for cv2.remap: where each pixel reads the fan
+        self._fan_rows = np.zeros_like(self._fan_map)
         with np.errstate(divide="ignore"):
             self.s_floor = np.where(self.dz < -1e-6, spec.z / np.maximum(-self.dz, 1e-9), np.inf).astype(np.float32)
         # Noise is drawn once into banks four frames long; each frame reads them at a random offset,
@@ -83,25 +79,25 @@ class CameraRenderer:
         fan_angles = self.fan + np.float32(th)
         fan_d = w.segments.cast(cx, cy, fan_angles, 8.0)
         fan_shade = self._wall_shade(cx, cy, fan_angles, fan_d)
-        both = self._lerp @ np.stack([fan_d, fan_shade], axis=1)
-        d_h = both[:, 0].reshape(self.bearing.shape).astype(np.float32)
-        wall_shade = both[:, 1].reshape(self.bearing.shape).astype(np.float32)
+        fan = np.stack([fan_d, fan_shade], axis=1).astype(np.float32).reshape(1, -1, 2)
+        both = cv2.remap(fan, self._fan_map, self._fan_rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        d_h, wall_shade = both[..., 0], both[..., 1]
         s_wall = d_h / self.hnorm
         z_wall = cz + s_wall * self.dz
         wall = (s_wall < self.s_floor) & (z_wall <= wall_h)
         floor = ~wall & np.isfinite(self.s_floor)
         depth = np.where(wall, s_wall, np.where(floor, self.s_floor, np.inf)).astype(np.float32)
         label = floor.astype(np.uint8) + 2 * wall.astype(np.uint8)  # 0 background, 1 floor, 2 wall
-        rgb = _PALETTE[label]
-        rgb *= np.where(wall, wall_shade, np.float32(1.0))[..., None]
+        rgb = cv2.merge([cv2.LUT(label, lut) for lut in _CHANNEL_LUTS])
+        light = np.where(wall, wall_shade, np.float32(1.0))  # objects drawn next set their pixels to 1
         # world-frame horizontal ray directions
         c, s = np.float32(math.cos(th)), np.float32(math.sin(th))
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
-        self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
+        self._draw_objects(rgb, depth, light, cx, cy, cz, th, wx, wy)
         gain = 1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting)
         attenuation = 1.0 / (1.0 + 0.06 * np.minimum(depth, 6.0))
-        rgb *= (gain * attenuation)[..., None]
+        rgb *= (light * np.float32(gain) * attenuation)[..., None]
         n = depth.size
         k = int(w.rng.integers(0, 3 * n))
         rgb += self._rgb_noise[3 * k : 3 * (k + n)].reshape(rgb.shape)
@@ -146,8 +142,17 @@ class CameraRenderer:
             yield f.x, f.y, 0.0, f.bottom_radius, z0 - f.bottom_radius, z0 + f.bottom_radius, "ball", f.bottom_colour
             yield f.x, f.y, 0.0, f.top_radius, z1 - f.top_radius, z1 + f.top_radius, "ball", f.top_colour
 
-    def _draw_objects(self, rgb, depth, cx, cy, cz, th, wx, wy) -> None:
-        objects = list(self._objects())
+    def _draw_objects(self, rgb, depth, light, cx, cy, cz, th, wx, wy) -> None:
+        half_fov = self.spec.hfov / 2 + 0.35
+        objects = []
+        for obj in self._objects():  # a cheap cut first: in range, and roughly within the field of view
+            dx, dy = obj[0] - cx, obj[1] - cy
+            bearing = math.atan2(dy, dx) - th
+            if (
+                dx * dx + dy * dy < MAX_OBJECT_RANGE**2
+                and abs(math.atan2(math.sin(bearing), math.cos(bearing))) < half_fov
+            ):
+                objects.append(obj)
         if not objects:
             return
         arr = np.array([o[:6] for o in objects], np.float64)
@@ -158,11 +163,11 @@ class CameraRenderer:
                 continue
             x, y, ang, half, bottom, top, kind, colour = objects[k]
             if kind == "box":
-                self._box(rgb, depth, windows[k], x - cx, y - cy, ang, half, top, cz, colour, wx, wy)
+                self._box(rgb, depth, light, windows[k], x - cx, y - cy, ang, half, top, cz, colour, wx, wy)
             else:
-                self._ball(rgb, depth, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
+                self._ball(rgb, depth, light, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
 
-    def _box(self, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
+    def _box(self, rgb, depth, light, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
         rs, cs = window
         ca, sa = math.cos(ang), math.sin(ang)
         ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y  # ray origin in the box's frame
@@ -185,8 +190,9 @@ class CameraRenderer:
         sub_rgb = rgb[rs, cs]
         sub_rgb[hit] = np.asarray(COLOURS_RGB[colour], np.float32) * shade[:, None]
         sub_depth[hit] = t_in[hit]
+        light[rs, cs][hit] = 1.0
 
-    def _ball(self, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
+    def _ball(self, rgb, depth, light, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
         rs, cs = window
         dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
         ox, oy, oz = -ox_, -oy_, -oz_  # the camera relative to the ball's centre
@@ -202,6 +208,7 @@ class CameraRenderer:
             return
         rgb[rs, cs][hit] = COLOURS_RGB[colour]
         sub_depth[hit] = t[hit]
+        light[rs, cs][hit] = 1.0
 
     def _windows(self, arr: np.ndarray, cx: float, cy: float, cz: float, th: float) -> list:
         """For every object, the image rows and columns it can cover (None when out of view)."""

@@ -22,7 +22,7 @@ from ..maps.segments import SegmentSet
 from .arm import SimArm
 from .faults import Faults
 
-PHYSICS_HZ = 100
+PHYSICS_HZ = 50  # 8 mm per step at the top speed: fine against 5 cm blocks, and half the cost of 100 Hz
 BLOCK_MASS = 0.06
 FLOOR_MU = 0.5
 G = 9.81
@@ -91,6 +91,7 @@ class SimWorld:
             self.add_block(b.x, b.y, b.colour, b.size, b.theta)
         self.motors = Motors()
         self.encoder_ticks = [0.0, 0.0]
+        self._slip: list[float] = []
         self.arm = SimArm(profile.arm) if profile.arm is not None else None
         self.held: tuple[str, int] | None = None  # (colour, size) in the gripper
         self.hopper = HopperState([[] for _ in range(profile.hopper.columns)]) if profile.hopper else None
@@ -248,7 +249,8 @@ class SimWorld:
         self._encoders(dt)
         if self.arm is not None:
             self.arm.step(dt)
-            self._gripper()
+            if self.arm.moving or self.held is None:
+                self._gripper()
         if self.profile.channel is not None:
             self._channel_capture()
         if self.stacks:
@@ -263,10 +265,13 @@ class SimWorld:
         vx, vy = self.body.velocity
         forward = vx * math.cos(th) + vy * math.sin(th)
         spin = self.body.angular_velocity * d.wheel_base / 2
+        if abs(forward) + abs(spin) < 1e-9:
+            return
         per_metre = d.ticks_per_rev / (2 * math.pi * d.wheel_radius)
-        for k, ground in enumerate((forward - spin, forward + spin)):
-            slip = 1.0 + self.rng.normal(0.0, 0.003 + self.faults.encoder_slip)
-            self.encoder_ticks[k] += ground * dt * slip * per_metre
+        if not self._slip:  # wheel slip, drawn a few hundred steps at a time
+            self._slip = list(1.0 + self.rng.normal(0.0, 0.003 + self.faults.encoder_slip, 512))
+        self.encoder_ticks[0] += (forward - spin) * dt * self._slip.pop() * per_metre
+        self.encoder_ticks[1] += (forward + spin) * dt * self._slip.pop() * per_metre
 
     def _kidnap(self) -> None:
         free = np.argwhere(self.grid.distance > 0.35)
@@ -287,9 +292,10 @@ class SimWorld:
         """A loose block physically inside the gripper's jaws, if any."""
         if self.arm is None:
             return None
-        wx, wy, tz = self.tip_world()
+        tx, tz = self.arm.tip()
         if tz > BLOCK_SIZE_M + 0.015:
             return None
+        wx, wy = self.to_world(tx, 0.0)
         best, best_d = None, self.arm.spec.grip_zone
         for blk in self.blocks.values():
             bx, by = blk.body.position

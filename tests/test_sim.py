@@ -238,11 +238,12 @@ def scripted_run(seed):
         hal.devices["drive"].set_pwm(120 + 3 * k, 160 - 2 * k)
         wait(hal, 0.1)
         frame = hal.devices["camera"].read()
+        sonar = tuple(np.nan_to_num(hal.devices["sonars"].read().ranges, nan=-1.0))  # NaN != NaN
         out.append(
             (
                 world.pose,
                 hal.devices["encoders"].read(),
-                hal.devices["sonars"].read().ranges,
+                sonar,
                 frame.rgb.tobytes(),
                 np.nan_to_num(frame.depth, nan=-1).tobytes(),
             )
