@@ -91,11 +91,15 @@ def main() -> None:
         "target_rays_per_s": 5_000_000,
     }
     print(f"scripted tour of {seconds:g} s, camera 160x120 and 4 sonars at 10 Hz, physics at {PHYSICS_HZ} Hz")
-    print(f"  real-time factor {full_rtf:7.1f}x (target >= 100x); physics alone {physics_rtf:.1f}x, "
-          f"ratio {full_rtf / physics_rtf:.2f}")
-    print(f"ray casting on the 2 cm grid: {grid_rate / 1e6:.2f} M rays/s (target >= 5); exact segment "
-          f"caster {exact_rate / 1e6:.2f} M rays/s, ratio {grid_rate / exact_rate:.1f}; "
-          f"median difference {error * 100:.1f} cm")
+    print(
+        f"  real-time factor {full_rtf:7.1f}x (target >= 100x); physics alone {physics_rtf:.1f}x, "
+        f"ratio {full_rtf / physics_rtf:.2f}"
+    )
+    print(
+        f"ray casting on the 2 cm grid: {grid_rate / 1e6:.2f} M rays/s (target >= 5); exact segment "
+        f"caster {exact_rate / 1e6:.2f} M rays/s, ratio {grid_rate / exact_rate:.1f}; "
+        f"median difference {error * 100:.1f} cm"
+    )
     print(json.dumps(figures))
 
 

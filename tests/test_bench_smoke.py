@@ -19,3 +19,16 @@ def test_engine_bench_quick_prints_its_figures():
     figures = json.loads(done.stdout.strip().splitlines()[-1])
     assert {"tick_ratio_no_trace", "tick_ratio_full_trace", "load_validate_ms"} <= set(figures)
     assert 90 <= figures["tree_nodes"] <= 110 and figures["big_mission_nodes"] >= 500
+
+
+def test_sim_bench_quick_prints_its_figures():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "sim.py"), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    assert {"rtf_with_camera_and_sonars", "grid_rays_per_s", "grid_median_error_m"} <= set(figures)
+    assert figures["grid_median_error_m"] < 0.02

@@ -65,6 +65,8 @@ def _start(tmp_path, *extra):
         "shelterbot.tools.cli",
         "run",
         str(GOOD / "long_wait.yaml"),
+        "--hal",
+        "clock",
         "--realtime",
         "--trace",
         str(trace),

@@ -175,7 +175,13 @@ def run(
     start: Annotated[
         Path | None, typer.Option("--mission", help="the mission file to start from (same as MISSION)")
     ] = None,
-    hal: Annotated[str, typer.Option(help="backend: clock (built-in leaves only)")] = "clock",
+    hal: Annotated[
+        str, typer.Option(help="backend: sim (the simulated robot) or clock (built-in leaves only)")
+    ] = "sim",
+    map_file: Annotated[
+        Path | None, typer.Option("--map", help="arena for --hal sim (default: the bundled one)")
+    ] = None,
+    faults: Annotated[str | None, typer.Option(help="sim faults, e.g. sonar_dropout=0.2,kidnap_at_s=120")] = None,
     realtime: Annotated[bool, typer.Option(help="tick on the wall clock instead of simulated time")] = False,
     seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
     duration: Annotated[float | None, typer.Option(help="round length in seconds (default: the mission's)")] = None,
@@ -190,18 +196,15 @@ def run(
     from ..engine.loader import load_mission, parse_overrides
     from ..engine.runner import Engine
     from ..engine.trace import Trace
-    from ..hal.base import clock_only_hal
 
     path = start or mission or bundled_mission("examples/patrol.yaml")
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
-        if hal != "clock":
-            raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "available: clock")
+        backend = _make_hal(hal, loaded, map_file, seed, faults, realtime)
     except UserError as exc:
         raise _fail(exc) from None
     if not quiet:
         _setup_logging(False)
-    backend = clock_only_hal(realtime)
     trace_path = None
     recorder = None
     if not no_trace:
@@ -237,6 +240,26 @@ def run(
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
         raise typer.Exit(128 + getattr(signal, result.reason).value)
     raise typer.Exit(0 if result.succeeded else 1)
+
+
+def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool):
+    """The HAL backend named on the command line, for this mission's robot."""
+    from ..hal.base import clock_only_hal
+
+    if name == "clock":
+        return clock_only_hal(realtime)
+    if name == "sim":
+        from ..hal.sim import make_sim_hal
+        from ..maps.io import load_map
+        from ..sim.faults import Faults
+
+        if realtime:
+            raise UserError.single(
+                "--realtime", "bad-option", "--realtime is for --hal clock; the sim runs on its own clock"
+            )
+        arena, _ = load_map(map_file)
+        return make_sim_hal(arena, mission.robot, seed, Faults.parse(faults))
+    raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, clock")
 
 
 @trace_app.command("info")
