@@ -1,3 +1,5 @@
 """Skills and the py_trees leaves that expose them, one module per skill family.
 
 Importing this package registers every leaf it defines (see `shelterbot.engine.registry`)."""
+
+from . import perception  # noqa: F401  (registers the perception leaves)

@@ -47,6 +47,21 @@ class RunContext:
     trace: Any = None
     rng: Any = None
     params: dict[str, Any] = field(default_factory=dict)
+    prior_map: Any = None  # the map the robot is given (no hidden walls, no blocks)
+    services: dict[str, Any] = field(default_factory=dict)  # state leaves share: the filter, the robot's map
+
+    def read(self, device: str) -> Any:
+        """A device's reading, taken once per tick and shared by every leaf that asks this tick."""
+        now = self.clock.now()
+        cached = self.services.get(("reading", device))
+        if cached is not None and cached[0] == now:
+            return cached[1]
+        dev = self.hal.devices.get(device) if self.hal is not None else None
+        if dev is None:
+            raise RuntimeError(f"the HAL has no '{device}' device")
+        value = dev.read()
+        self.services[("reading", device)] = (now, value)
+        return value
 
     def log(self, level: str, text: str, node: str = "") -> None:
         t = self.clock.now()

@@ -48,6 +48,7 @@ class Engine:
         rate_hz: float = 10.0,
         seed: int = 0,
         duration_s: float | None = None,
+        prior_map: Any = None,
     ):
         if rate_hz <= 0:
             raise ValueError("the tick rate must be positive")
@@ -56,6 +57,7 @@ class Engine:
         self.trace = trace
         self.period = 1.0 / rate_hz
         self.rng = np.random.default_rng(seed)
+        self.prior_map = prior_map
         self.duration = duration_s if duration_s is not None else mission.round.duration_s
         self._stop_reason: str | None = None
         self.mission = mission
@@ -88,7 +90,11 @@ class Engine:
             decl = self.board.decls.get(key)
             if decl is not None and not decl.builtin:
                 self.board.set(key, value)
-        self.ctx = RunContext(self.board, self.hal.clock, self.hal, self.trace, self.rng, mission.params)
+        services = self.ctx.services if self.ctx is not None else {}  # the filter and map outlive a switch
+        services["profile"] = mission.robot
+        self.ctx = RunContext(
+            self.board, self.hal.clock, self.hal, self.trace, self.rng, mission.params, self.prior_map, services
+        )
         self.built = build_tree(mission.tree, self.ctx)
         self.built.root.setup_with_descendants()
         if self.trace is not None:

@@ -120,6 +120,17 @@ class ChannelSpec(_Spec):
     rear_wall_open_us: float
 
 
+class VisionSpec(_Spec):
+    """Block detection settings: the robot's vision calibration."""
+
+    blur_kernel: int = Field(5, ge=1)
+    min_area: int = Field(10, ge=1)
+    block_radius: float = Field(0.025, gt=0)
+    c_rad_per_px: float = Field(gt=0, description="c in A = c P: radians per pixel of block radius")
+    max_block_height: float = Field(0.12, gt=0)
+    colours: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]]
+
+
 class PidGains(_Spec):
     kp: float
     ki: float = 0.0
@@ -144,6 +155,7 @@ class RobotProfile(BaseModel):
     arm: ArmSpec | None = None
     hopper: HopperSpec | None = None
     channel: ChannelSpec | None = None
+    vision: VisionSpec | None = None
     pid: dict[str, PidGains] = {}
     source: str = Field("", exclude=True)
 

@@ -14,6 +14,7 @@ import math
 import cv2
 import numpy as np
 
+from ..hal.camera_model import pixel_rays
 from ..hal.profiles import CameraSpec
 from ..maps.model import BLOCK_SIZE_M
 from .world import SimWorld
@@ -38,15 +39,8 @@ class CameraRenderer:
     def __init__(self, world: SimWorld, spec: CameraSpec):
         self.world = world
         self.spec = spec
-        u = (np.arange(spec.width, dtype=np.float32) + 0.5 - spec.width / 2) / np.float32(spec.fx)
-        v = (np.arange(spec.height, dtype=np.float32) + 0.5 - spec.height / 2) / np.float32(spec.fy)
-        xn, yn = np.meshgrid(u, v)
-        cp, sp = math.cos(spec.pitch), math.sin(spec.pitch)
-        # ray directions in the robot frame (x forward, y left, z up), scaled so that the parameter
-        # along a ray is the depth along the camera's optical axis
-        self.dx = (cp - yn * sp).astype(np.float32)
-        self.dy = (-xn).astype(np.float32)
-        self.dz = (-sp - yn * cp).astype(np.float32)
+        rays = pixel_rays(spec)
+        self.dx, self.dy, self.dz = rays.dx, rays.dy, rays.dz
         self.hnorm = np.hypot(self.dx, self.dy)
         self.bearing = np.arctan2(self.dy, self.dx).astype(np.float32)
         lo, hi = float(self.bearing.min()), float(self.bearing.max())

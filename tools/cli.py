@@ -210,7 +210,8 @@ def run(
     if not no_trace:
         trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
         recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal})
-    engine = Engine(loaded, backend, recorder, rate_hz=rate, seed=seed, duration_s=duration)
+    prior = backend.world.arena.prior() if backend.world is not None else None
+    engine = Engine(loaded, backend, recorder, rate_hz=rate, seed=seed, duration_s=duration, prior_map=prior)
     with engine.signals():
         result = engine.run()
     summary = {

@@ -59,3 +59,17 @@ pid:
   distance: {kp: 0.8, ki: 0.0, kd: 0.0}
   wall: {kp: 2.5, ki: 0.0, kd: 0.4}
   servo: {kp: 0.004, ki: 0.0, kd: 0.0005}
+
+vision:
+  blur_kernel: 5              # Gaussian blur before thresholding
+  min_area: 10                # pixels (at 160x120), below which a blob is noise
+  block_radius: 0.025         # R in D = R / sin(c P)
+  c_rad_per_px: 0.0055        # c in A = c P, calibrated on rendered frames (bench/vision.py prints the fit)
+  max_block_height: 0.12      # a blob whose centre is higher than this is not a block (a marker ball)
+  # OpenCV HSV thresholds (H 0-180, S and V 0-255): [low, high] pairs; red wraps round, so it has two
+  colours:
+    red: [[[0, 110, 45], [7, 255, 255]], [[170, 110, 45], [180, 255, 255]]]
+    orange: [[[9, 110, 45], [19, 255, 255]]]
+    yellow: [[[22, 110, 45], [35, 255, 255]]]
+    green: [[[48, 110, 45], [82, 255, 255]]]
+    blue: [[[98, 110, 45], [128, 255, 255]]]

@@ -1,0 +1,242 @@
+"""Monte Carlo localization (the design document's particle filter, after Thrun, Burgard and Fox).
+
+Each update: move every particle by the encoder displacement with odometry noise; weigh it by how
+well it explains the sonar ranges and the depth fiducials; resample (filterpy's systematic
+resampler) only when the effective sample size falls low. Two measurement models:
+
+- `document`: p = (sum of squared deviations between measured and expected ranges)^-alpha, the
+  expected ranges ray-cast in the robot's map;
+- `likelihood`: AMCL's likelihood field, each beam's end point scored by a Gaussian of its distance
+  to the nearest wall, mixed with a uniform floor for unexplained readings.
+
+The document's step 3: when even the best particle explains the readings badly, the correction is
+skipped (the particles move by odometry alone) and the readings are flagged as an unmapped obstacle
+for the mapper. Resetting spreads the particles uniformly over free space; AMCL-style random
+particle injection is an option.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from filterpy.monte_carlo import systematic_resample
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..maps.grid import OccupancyGrid
+
+ROBOT_CLEARANCE_M = 0.19
+
+
+class LocalizationParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    particles: int = Field(1000, ge=10, le=20000)
+    model: Literal["document", "likelihood"] = "likelihood"
+    alpha: float = Field(1.5, gt=0, description="the document model's exponent")
+    sigma_hit: float = Field(0.06, gt=0, description="the likelihood field's range noise (m)")
+    z_rand: float = Field(0.1, ge=0, le=1, description="weight of unexplained readings")
+    odom_trans: float = Field(0.05, ge=0, description="translation noise per metre travelled")
+    odom_rot: float = Field(0.05, ge=0, description="rotation noise per radian turned")
+    odom_cross: float = Field(0.02, ge=0, description="rotation noise per metre and translation per radian")
+    resample_ratio: float = Field(0.5, gt=0, le=1, description="resample when N_eff < ratio * N")
+    estimate: Literal["best", "mean"] = "mean"
+    bad_fit_m: float = Field(0.25, gt=0, description="the best particle's RMS miss above which no correction")
+    inject: bool = Field(False, description="AMCL-style random particle injection")
+    lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
+    lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
+
+
+@dataclass
+class Beams:
+    """Range readings in the robot frame: mount x, y, direction, measured range, and the sensor's
+    maximum (readings at or past it say nothing about walls and are left out)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    angle: np.ndarray
+    range: np.ndarray
+    max_range: np.ndarray
+
+    @classmethod
+    def empty(cls) -> Beams:
+        z = np.zeros(0)
+        return cls(z, z, z, z, z)
+
+    def __len__(self) -> int:
+        return len(self.range)
+
+    def valid(self) -> Beams:
+        keep = np.isfinite(self.range) & (self.range < self.max_range)
+        return Beams(self.x[keep], self.y[keep], self.angle[keep], self.range[keep], self.max_range[keep])
+
+    @staticmethod
+    def concat(*parts: Beams) -> Beams:
+        return Beams(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "angle", "range", "max_range"))
+        )
+
+
+@dataclass(frozen=True)
+class UpdateResult:
+    corrected: bool
+    best_rms_m: float
+    unmapped: bool
+    resampled: bool
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+class ParticleFilter:
+    def __init__(self, grid: OccupancyGrid, params: LocalizationParams, rng: np.random.Generator):
+        self.grid = grid
+        self.params = params
+        self.rng = rng
+        n = params.particles
+        self.particles = np.zeros((n, 3))
+        self.log_w = np.zeros(n)
+        self.weights = np.full(n, 1.0 / n)
+        self.best_index = 0
+        self.bad_since: float | None = None
+        self.w_slow = self.w_fast = 0.0
+        self.last_pose = np.zeros(3)
+
+    # ---- initialisation ----------------------------------------------------------------------
+
+    def reset_at(self, pose: tuple[float, float, float], spread_xy: float = 0.05, spread_theta: float = 0.05):
+        n = self.params.particles
+        self.particles[:, 0] = pose[0] + self.rng.normal(0, spread_xy, n)
+        self.particles[:, 1] = pose[1] + self.rng.normal(0, spread_xy, n)
+        self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))
+        self._uniform_weights()
+        self.last_pose = np.array(pose, float)
+        self.bad_since = None
+
+    def reset_uniform(self) -> None:
+        """The collision state's reset: particles spread over the free space the robot fits in."""
+        self.particles = self._random_free(self.params.particles)
+        self._uniform_weights()
+        self.bad_since = None
+
+    def _random_free(self, n: int) -> np.ndarray:
+        free = np.argwhere(self.grid.distance > ROBOT_CLEARANCE_M)
+        pick = free[self.rng.integers(0, len(free), n)]
+        x, y = self.grid.cell_centre(pick[:, 0], pick[:, 1])
+        jitter = self.rng.uniform(-0.5, 0.5, (n, 2)) * self.grid.resolution
+        return np.column_stack([x + jitter[:, 0], y + jitter[:, 1], self.rng.uniform(-np.pi, np.pi, n)])
+
+    def _uniform_weights(self) -> None:
+        n = len(self.particles)
+        self.weights = np.full(n, 1.0 / n)
+        self.log_w = np.zeros(n)
+
+    # ---- motion ------------------------------------------------------------------------------
+
+    def predict(self, d_left: float, d_right: float, wheel_base: float) -> None:
+        """Move every particle by the wheels' travel (metres), with odometry noise."""
+        d = (d_left + d_right) / 2
+        dth = (d_right - d_left) / wheel_base
+        if abs(d) < 1e-6 and abs(dth) < 1e-6:
+            return
+        p = self.params
+        n = len(self.particles)
+        d_n = d + self.rng.normal(0, p.odom_trans * abs(d) + p.odom_cross * abs(dth), n)
+        th_n = dth + self.rng.normal(0, p.odom_rot * abs(dth) + p.odom_cross * abs(d), n)
+        mid = self.particles[:, 2] + th_n / 2
+        self.particles[:, 0] += d_n * np.cos(mid)
+        self.particles[:, 1] += d_n * np.sin(mid)
+        self.particles[:, 2] = _wrap(self.particles[:, 2] + th_n)
+
+    # ---- measurement -------------------------------------------------------------------------
+
+    def _endpoint_miss(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
+        """For each particle and beam, the distance from the beam's end point to the nearest wall."""
+        c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
+        ox = particles[:, 0:1] + c * beams.x - s * beams.y
+        oy = particles[:, 1:2] + s * beams.x + c * beams.y
+        ang = particles[:, 2:3] + beams.angle
+        ex, ey = ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang)
+        return self.grid.clearance(ex, ey)
+
+    def _expected(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
+        c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
+        ox = particles[:, 0:1] + c * beams.x - s * beams.y
+        oy = particles[:, 1:2] + s * beams.x + c * beams.y
+        return self.grid.cast(ox, oy, particles[:, 2:3] + beams.angle, float(beams.max_range.max()))
+
+    def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
+        p = self.params
+        if p.model == "document":
+            sq = ((self._expected(particles, beams) - beams.range) ** 2).sum(axis=1)
+            return -p.alpha * np.log(sq + 1e-4)
+        miss = self._endpoint_miss(particles, beams)
+        hit = np.exp(-0.5 * (miss / p.sigma_hit) ** 2)
+        return np.log((1 - p.z_rand) * hit + p.z_rand).sum(axis=1)
+
+    def update(self, beams: Beams, t: float) -> UpdateResult:
+        beams = beams.valid()
+        if len(beams) < 2:
+            return UpdateResult(False, 0.0, False, False)
+        log_l = self.log_likelihood(self.particles, beams)
+        best = int(np.argmax(log_l))
+        rms = float(np.sqrt(np.mean(self._endpoint_miss(self.particles[best : best + 1], beams) ** 2)))
+        if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
+            self.bad_since = t if self.bad_since is None else self.bad_since
+            return UpdateResult(False, rms, True, False)
+        self.bad_since = None
+        self.best_index = best
+        if self.params.inject:
+            mean_beam = float(np.exp(np.mean(log_l) / len(beams)))
+            self.w_slow += 0.001 * (mean_beam - self.w_slow) if self.w_slow else mean_beam
+            self.w_fast += 0.1 * (mean_beam - self.w_fast) if self.w_fast else mean_beam
+        self.log_w = self.log_w + log_l
+        self.log_w -= self.log_w.max()
+        w = np.exp(self.log_w)
+        self.weights = w / w.sum()
+        resampled = False
+        n_eff = 1.0 / np.sum(self.weights**2)
+        if n_eff < self.params.resample_ratio * len(self.weights):
+            index = systematic_resample(self.weights)
+            self.particles = self.particles[index]
+            self.best_index = int(np.searchsorted(index, best)) if best in index else 0
+            self._uniform_weights()
+            resampled = True
+            if self.params.inject and self.w_slow > 0:
+                share = max(0.0, 1.0 - self.w_fast / self.w_slow)
+                k = int(self.rng.binomial(len(self.particles), min(share, 0.5)))
+                if k:
+                    self.particles[self.rng.choice(len(self.particles), k, replace=False)] = self._random_free(k)
+        return UpdateResult(True, rms, False, resampled)
+
+    # ---- estimates ---------------------------------------------------------------------------
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pose (the best particle or the weighted mean, circular in theta) and its covariance."""
+        w = self.weights
+        mean_x = float(np.dot(w, self.particles[:, 0]))
+        mean_y = float(np.dot(w, self.particles[:, 1]))
+        mean_th = math.atan2(
+            float(np.dot(w, np.sin(self.particles[:, 2]))), float(np.dot(w, np.cos(self.particles[:, 2])))
+        )
+        mean = np.array([mean_x, mean_y, mean_th])
+        dev = self.particles - mean
+        dev[:, 2] = _wrap(dev[:, 2])
+        cov = (dev * w[:, None]).T @ dev
+        if self.params.estimate == "best":
+            return self.particles[self.best_index].copy(), cov
+        return mean, cov
+
+    def is_lost(self, t: float) -> bool:
+        _, cov = self.estimate()
+        spread = math.sqrt(max(cov[0, 0] + cov[1, 1], 0.0))
+        bad = self.bad_since is not None and t - self.bad_since >= self.params.lost_after_bad_s
+        return spread > self.params.lost_spread_m or bad
+
+    def thinned(self, k: int = 100) -> list[list[float]]:
+        """A few particles for the viewer (a systematic draw, so they show the distribution)."""
+        index = systematic_resample(self.weights)[:: max(1, len(self.weights) // k)]
+        return [[round(float(v), 3) for v in self.particles[i]] for i in index]

@@ -1,0 +1,92 @@
+"""Basic mapping (the design document's): incremental line fitting over the wall distances along a
+row of the depth image, and the robot's own map grown by the segments that are far from every
+known obstacle. The filter and the planner use the grown map; the simulator's truth is never read.
+
+Fitting: start a line at the first point; keep adding points while the next one lies within
+`tolerance` of the line fitted (least squares) to the points so far; then start a new line there.
+Each run of at least `min_points` points gives a segment over the span it was fitted on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..maps.grid import OccupancyGrid
+
+WALL_THICKNESS_M = 0.03
+
+
+def _fit(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A point on the least-squares line and its unit direction (total least squares)."""
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre)
+    return centre, vt[0]
+
+
+def _distance_to_line(point: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> float:
+    rel = point - centre
+    return abs(rel[0] * direction[1] - rel[1] * direction[0])
+
+
+def fit_segments(
+    points: np.ndarray, tolerance: float = 0.04, min_points: int = 3
+) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Segments (end points) fitted to an ordered run of 2-D points, breaking where a point leaves
+    the current line by more than `tolerance` (metres)."""
+    segments = []
+    start = 0
+    n = len(points)
+    while start < n:
+        end = start + 2
+        while end < n:
+            centre, direction = _fit(points[start:end])
+            if _distance_to_line(points[end], centre, direction) > tolerance:
+                break
+            end += 1
+        run = points[start:end]
+        if len(run) >= min_points:
+            centre, direction = _fit(run)
+            t = (run - centre) @ direction
+            a, b = centre + t.min() * direction, centre + t.max() * direction
+            segments.append(((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))))
+        start = end if len(run) >= min_points else start + 1
+    return segments
+
+
+def segment_polygon(a, b, thickness: float = WALL_THICKNESS_M) -> list[tuple[float, float]]:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length = math.hypot(dx, dy) or 1.0
+    nx, ny = -dy / length * thickness / 2, dx / length * thickness / 2
+    return [(a[0] + nx, a[1] + ny), (b[0] + nx, b[1] + ny), (b[0] - nx, b[1] - ny), (a[0] - nx, a[1] - ny)]
+
+
+@dataclass
+class RobotMap:
+    """The prior map plus the walls the robot has mapped itself."""
+
+    prior: OccupancyGrid
+    min_distance_m: float = 0.15  # a new segment must be this far from known walls everywhere along it
+    min_length_m: float = 0.12
+    segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+    grid: OccupancyGrid = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.grid = self.prior
+
+    def is_new(self, a, b) -> bool:
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < self.min_length_m:
+            return False
+        t = np.linspace(0, 1, max(3, int(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.03)))
+        xs, ys = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
+        return bool(np.all(self.grid.clearance(xs, ys) > self.min_distance_m))
+
+    def add_points(self, points: np.ndarray, tolerance: float = 0.04) -> list:
+        """Fit segments to world points seen along a depth row; add the new ones. Returns them."""
+        added = [s for s in fit_segments(points, tolerance) if self.is_new(*s)]
+        if added:
+            self.segments.extend(added)
+            self.grid = self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments])
+        return added

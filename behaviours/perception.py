@@ -1,0 +1,248 @@
+"""Leaves for perception and localization: thin wrappers over the vision, localization and
+mapping skills. The filter and the robot's map live in `ctx.services`, shared by these leaves."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
+from ..maps.grid import OccupancyGrid
+from .localization import LocalizationParams, ParticleFilter
+from .mapping import RobotMap
+from .sensing import fiducial_beams, sonar_beams, wheel_travel
+from .vision import detect_blocks, extract_fiducials
+
+
+def robot_profile(ctx: RunContext):
+    """The mission's robot profile (the engine puts it in the run's services)."""
+    profile = ctx.services.get("profile")
+    if profile is None:
+        raise RuntimeError("no robot profile in this run")
+    return profile
+
+
+def robot_map(ctx: RunContext) -> RobotMap:
+    """The robot's own map: the prior map, grown by what mapping adds."""
+    if "robot_map" not in ctx.services:
+        if ctx.prior_map is None:
+            raise RuntimeError("this run has no prior map (give the HAL a map)")
+        ctx.services["robot_map"] = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))
+    return ctx.services["robot_map"]
+
+
+class DetectArgs(LeafArgs):
+    min_area: int | None = arg(None, description="override the calibration's minimum blob area (pixels)", ge=1)
+
+
+@register
+class DetectBlocks(Leaf):
+    """Look for blocks in the camera image; succeed when one is in view, fail otherwise.
+
+    Writes the closest (largest) block's colour, bearing (rad, left positive) and distance (m)."""
+
+    kind = "DetectBlocks"
+    Args = DetectArgs
+    writes = {
+        "block_visible": "bool",
+        "block_colour": "str",
+        "block_bearing": "float",
+        "block_distance": "float",
+        "blocks_in_view": "int",
+    }
+    capabilities = frozenset({"camera"})
+    category = "perception"
+
+    def step(self) -> Status:
+        frame = self.ctx.read("camera")
+        if frame is None:  # a dropped frame: keep what was known
+            return Status.SUCCESS if self.read_visible() else Status.FAILURE
+        vision = robot_profile(self.ctx).vision
+        if self.args.min_area is not None:
+            vision = vision.model_copy(update={"min_area": self.args.min_area})
+        found = detect_blocks(frame.rgb, frame.depth, frame.spec, vision)
+        self.write("blocks_in_view", len(found))
+        self.write("block_visible", bool(found))
+        if not found:
+            return Status.FAILURE
+        best = found[0]
+        self.write("block_colour", best.colour)
+        self.write("block_bearing", best.bearing)
+        self.write("block_distance", best.ground_range)
+        return Status.SUCCESS
+
+    def read_visible(self) -> bool:
+        return bool(self._values[self.keys["block_visible"]])
+
+
+class LocalizeArgs(LeafArgs):
+    particles: int = arg(1000, description="number of particles", ge=10, le=20000)
+    model: Literal["document", "likelihood"] = arg("likelihood", description="measurement model")
+    alpha: float = arg(1.5, description="the document model's exponent", gt=0)
+    sigma_hit: float = arg(0.06, unit="m", description="range noise of the likelihood field", gt=0)
+    estimate: Literal["best", "mean"] = arg("mean", description="best particle or weighted mean")
+    inject: bool = arg(False, description="inject random particles when the fit drops (AMCL)")
+    start: Literal["known", "uniform"] = arg("known", description="start at the map's start pose, or anywhere")
+    use_fiducials: bool = arg(True, description="use the depth fiducials as well as the sonars")
+
+
+@register
+class Localize(Leaf):
+    """Run one particle-filter update (every tick): odometry, then sonars and depth fiducials.
+
+    Always succeeds; writes the pose, its covariance, whether the filter is lost (and for how long),
+    and whether the readings show an obstacle the map lacks."""
+
+    kind = "Localize"
+    Args = LocalizeArgs
+    writes = {
+        "pose": "pose",
+        "pose_cov": "list",
+        "lost": "bool",
+        "localization_lost_s": "float",
+        "unmapped_obstacle": "bool",
+    }
+    capabilities = frozenset({"encoders", "sonars"})
+    category = "perception"
+
+    def setup(self, **kwargs) -> None:
+        self._pose_channel = None
+
+    def filter(self) -> ParticleFilter:
+        ctx = self.ctx
+        pf = ctx.services.get("filter")
+        if pf is None:
+            a = self.args
+            params = LocalizationParams(
+                particles=a.particles,
+                model=a.model,
+                alpha=a.alpha,
+                sigma_hit=a.sigma_hit,
+                estimate=a.estimate,
+                inject=a.inject,
+            )
+            pf = ParticleFilter(robot_map(ctx).grid, params, ctx.rng)
+            start = ctx.prior_map.start
+            if a.start == "known":
+                pf.reset_at((start.x, start.y, start.theta))
+            else:
+                pf.reset_uniform()
+            ctx.services["filter"] = pf
+            ctx.services["lost_since"] = None
+        pf.grid = robot_map(ctx).grid  # the map may have grown
+        return pf
+
+    def step(self) -> Status:
+        ctx = self.ctx
+        profile = robot_profile(ctx)
+        pf = self.filter()
+        enc = ctx.read("encoders")
+        last = ctx.services.get("last_encoders")
+        ctx.services["last_encoders"] = enc
+        if last is not None:
+            pf.predict(*wheel_travel(last, enc, profile), profile.drive.wheel_base)
+        beams = [sonar_beams(ctx.read("sonars"), profile)]
+        fiducials = []
+        if self.args.use_fiducials and "camera" in ctx.hal.devices:
+            frame = ctx.read("camera")
+            if frame is not None and frame.depth is not None:
+                fiducials = extract_fiducials(frame.depth, frame.spec)
+                beams.append(fiducial_beams(fiducials, frame.spec))
+                ctx.services["last_frame"] = frame
+        t = ctx.clock.now()
+        result = pf.update(beams[0].concat(*beams), t)
+        pose, cov = pf.estimate()
+        lost = pf.is_lost(t)
+        since = ctx.services.get("lost_since")
+        since = (t if since is None else since) if lost else None
+        ctx.services["lost_since"] = since
+        self.write("pose", [float(v) for v in pose])
+        self.write("pose_cov", [[round(float(v), 6) for v in row] for row in cov])
+        self.write("lost", lost)
+        self.write("localization_lost_s", 0.0 if since is None else t - since)
+        self.write("unmapped_obstacle", result.unmapped)
+        if result.unmapped:
+            ctx.services["unmapped_pose"] = pose
+        self._trace(t, pose, pf)
+        return Status.SUCCESS
+
+    def _trace(self, t: float, pose, pf: ParticleFilter) -> None:
+        trace = self.ctx.trace
+        if trace is None:
+            return
+        if self._pose_channel is None:
+            self._pose_channel = trace.channel("/localization/pose", "foxglove.PoseInFrame")
+            self._particles_channel = trace.channel("/localization/particles", "shelterbot.Particles")
+        half = pose[2] / 2
+        self._pose_channel.write(
+            t,
+            {
+                "timestamp": {"sec": int(t), "nsec": int((t - int(t)) * 1e9)},
+                "frame_id": "map",
+                "pose": {
+                    "position": {"x": pose[0], "y": pose[1], "z": 0.0},
+                    "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
+                },
+            },
+        )
+        tick = self._values.get("tick", 0)
+        if tick % 5 == 0:
+            self._particles_channel.write(t, {"particles": pf.thinned(100)})
+
+
+@register
+class ResetLocalization(Leaf):
+    """The collision state's reset: spread the particles uniformly over free space. Succeeds."""
+
+    kind = "ResetLocalization"
+    capabilities = frozenset({"encoders", "sonars"})
+    category = "perception"
+
+    def step(self) -> Status:
+        pf = self.ctx.services.get("filter")
+        if pf is not None:
+            pf.reset_uniform()
+        return Status.SUCCESS
+
+
+class MapArgs(LeafArgs):
+    intervals: int = arg(24, description="points along the depth row to fit lines to", ge=4, le=160)
+    tolerance: float = arg(0.04, unit="m", description="how far a point may lie off the current line", gt=0)
+    min_distance: float = arg(0.15, unit="m", description="new walls must be this far from known ones", gt=0)
+
+
+@register
+class MapUnknownObstacles(Leaf):
+    """When localization flags readings no map wall explains, fit line segments to the depth row and
+    add those far from known walls to the robot's map. Succeeds when it added any, fails otherwise."""
+
+    kind = "MapUnknownObstacles"
+    Args = MapArgs
+    reads = {"unmapped_obstacle": "bool", "pose": "pose"}
+    writes = {"mapped_walls": "int"}
+    capabilities = frozenset({"camera", "depth"})
+    category = "perception"
+
+    def step(self) -> Status:
+        if not self.read("unmapped_obstacle"):
+            return Status.FAILURE
+        frame = self.ctx.services.get("last_frame") or self.ctx.read("camera")
+        pose = self.read("pose")
+        if frame is None or frame.depth is None or pose is None:
+            return Status.FAILURE
+        rmap = robot_map(self.ctx)
+        rmap.min_distance_m = self.args.min_distance
+        fids = extract_fiducials(frame.depth, frame.spec, rows=1, intervals=self.args.intervals)
+        if len(fids) < 3:
+            return Status.FAILURE
+        x, y, th = pose
+        spec = frame.spec
+        cx, cy = x + math.cos(th) * spec.x - math.sin(th) * spec.y, y + math.sin(th) * spec.x + math.cos(th) * spec.y
+        pts = np.array(
+            [[cx + f.range * math.cos(th + f.bearing), cy + f.range * math.sin(th + f.bearing)] for f in fids]
+        )
+        added = rmap.add_points(pts, self.args.tolerance)
+        self.write("mapped_walls", len(rmap.segments))
+        return Status.SUCCESS if added else Status.FAILURE

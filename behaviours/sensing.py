@@ -1,0 +1,42 @@
+"""Turning raw readings into what the estimators use: wheel travel from encoder ticks, and range
+beams (in the robot frame) from sonars and depth fiducials."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..hal.interfaces import EncoderReading, SonarReading
+from ..hal.profiles import CameraSpec, RobotProfile
+from .localization import Beams
+from .vision import DepthFiducial
+
+
+def wheel_travel(previous: EncoderReading, now: EncoderReading, profile: RobotProfile) -> tuple[float, float]:
+    """Metres each wheel has rolled between two encoder readings."""
+    d = profile.drive
+    per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+    return (now.left_ticks - previous.left_ticks) * per_tick, (now.right_ticks - previous.right_ticks) * per_tick
+
+
+def sonar_beams(reading: SonarReading, profile: RobotProfile) -> Beams:
+    mounts = {m.name: m for m in profile.sonars}
+    rows = [(mounts[n].x, mounts[n].y, mounts[n].theta, r) for n, r in zip(reading.names, reading.ranges, strict=True)]
+    if not rows:
+        return Beams.empty()
+    x, y, a, r = (np.array(col, float) for col in zip(*rows, strict=True))
+    return Beams(x, y, a, r, np.full(len(r), profile.sonar.max_range))
+
+
+def fiducial_beams(fiducials: list[DepthFiducial], camera: CameraSpec) -> Beams:
+    if not fiducials:
+        return Beams.empty()
+    n = len(fiducials)
+    return Beams(
+        np.full(n, camera.x),
+        np.full(n, camera.y),
+        np.array([f.bearing for f in fiducials]),
+        np.array([f.range for f in fiducials]),
+        np.full(n, camera.depth_max * 0.98),
+    )
