@@ -34,7 +34,7 @@ class LocalizationParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     particles: int = Field(1000, ge=10, le=20000)
-    model: Literal["document", "likelihood"] = "likelihood"
+    model: Literal["document", "likelihood"] = "document"  # the better measured (bench/localization.py)
     alpha: float = Field(1.5, gt=0, description="the document model's exponent")
     sigma_hit: float = Field(0.06, gt=0, description="the likelihood field's range noise (m)")
     z_rand: float = Field(0.1, ge=0, le=1, description="weight of unexplained readings")
@@ -47,36 +47,41 @@ class LocalizationParams(BaseModel):
     inject: bool = Field(False, description="AMCL-style random particle injection")
     lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
     lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
+    update_min_m: float = Field(0.03, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
+    update_min_rad: float = Field(0.05, ge=0, description="or this much turning (update_min_a)")
 
 
 @dataclass
 class Beams:
-    """Range readings in the robot frame: mount x, y, direction, measured range, and the sensor's
-    maximum (readings at or past it say nothing about walls and are left out)."""
+    """Range readings in the robot frame: mount x, y, direction, measured range, the sensor's
+    maximum (readings at or past it say nothing about walls and are left out), and half the beam's
+    cone (a sonar reports the nearest echo anywhere in it; 0 for a depth fiducial)."""
 
     x: np.ndarray
     y: np.ndarray
     angle: np.ndarray
     range: np.ndarray
     max_range: np.ndarray
+    spread: np.ndarray
 
     @classmethod
     def empty(cls) -> Beams:
         z = np.zeros(0)
-        return cls(z, z, z, z, z)
+        return cls(z, z, z, z, z, z)
 
     def __len__(self) -> int:
         return len(self.range)
 
     def valid(self) -> Beams:
         keep = np.isfinite(self.range) & (self.range < self.max_range)
-        return Beams(self.x[keep], self.y[keep], self.angle[keep], self.range[keep], self.max_range[keep])
+        return Beams(*(getattr(self, f)[keep] for f in _BEAM_FIELDS))
 
     @staticmethod
     def concat(*parts: Beams) -> Beams:
-        return Beams(
-            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "angle", "range", "max_range"))
-        )
+        return Beams(*(np.concatenate([getattr(p, f) for p in parts]) for f in _BEAM_FIELDS))
+
+
+_BEAM_FIELDS = ("x", "y", "angle", "range", "max_range", "spread")
 
 
 @dataclass(frozen=True)
@@ -104,6 +109,7 @@ class ParticleFilter:
         self.bad_since: float | None = None
         self.w_slow = self.w_fast = 0.0
         self.last_pose = np.zeros(3)
+        self.travel = (0.0, 0.0)  # distance and turn since the last correction
 
     # ---- initialisation ----------------------------------------------------------------------
 
@@ -142,6 +148,7 @@ class ParticleFilter:
         dth = (d_right - d_left) / wheel_base
         if abs(d) < 1e-6 and abs(dth) < 1e-6:
             return
+        self.travel = (self.travel[0] + abs(d), self.travel[1] + abs(dth))
         p = self.params
         n = len(self.particles)
         d_n = d + self.rng.normal(0, p.odom_trans * abs(d) + p.odom_cross * abs(dth), n)
@@ -154,19 +161,33 @@ class ParticleFilter:
     # ---- measurement -------------------------------------------------------------------------
 
     def _endpoint_miss(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
-        """For each particle and beam, the distance from the beam's end point to the nearest wall."""
+        """For each particle and beam, the distance from the beam's end point to the nearest wall
+        (for a cone, the best of its centre and its two edges)."""
         c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
         ox = particles[:, 0:1] + c * beams.x - s * beams.y
         oy = particles[:, 1:2] + s * beams.x + c * beams.y
-        ang = particles[:, 2:3] + beams.angle
-        ex, ey = ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang)
-        return self.grid.clearance(ex, ey)
+        best = None
+        for k in (0.0, -1.0, 1.0) if beams.spread.any() else (0.0,):
+            ang = particles[:, 2:3] + beams.angle + k * beams.spread
+            miss = self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang))
+            best = miss if best is None else np.minimum(best, miss)
+        return best
 
     def _expected(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
+        """Expected ranges, ray-cast in the robot's map; a cone's is the nearest of its centre and
+        its two edges (cast only for the beams that have a cone)."""
         c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
         ox = particles[:, 0:1] + c * beams.x - s * beams.y
         oy = particles[:, 1:2] + s * beams.x + c * beams.y
-        return self.grid.cast(ox, oy, particles[:, 2:3] + beams.angle, float(beams.max_range.max()))
+        heading = particles[:, 2:3] + beams.angle
+        reach = float(beams.max_range.max())
+        ranges = self.grid.cast(ox, oy, heading, reach)
+        cone = np.nonzero(beams.spread > 0)[0]
+        if cone.size:
+            for k in (-1.0, 1.0):
+                edge = self.grid.cast(ox[:, cone], oy[:, cone], heading[:, cone] + k * beams.spread[cone], reach)
+                ranges[:, cone] = np.minimum(ranges[:, cone], edge)
+        return ranges
 
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
         p = self.params
@@ -177,10 +198,14 @@ class ParticleFilter:
         hit = np.exp(-0.5 * (miss / p.sigma_hit) ** 2)
         return np.log((1 - p.z_rand) * hit + p.z_rand).sum(axis=1)
 
-    def update(self, beams: Beams, t: float) -> UpdateResult:
+    def update(self, beams: Beams, t: float, force: bool = False) -> UpdateResult:
+        """Weigh the particles by the readings. Skipped until the robot has moved enough since the
+        last correction (the same readings from the same place are not new evidence)."""
         beams = beams.valid()
-        if len(beams) < 2:
+        moved = self.travel[0] >= self.params.update_min_m or self.travel[1] >= self.params.update_min_rad
+        if len(beams) < 2 or not (moved or force):
             return UpdateResult(False, 0.0, False, False)
+        self.travel = (0.0, 0.0)
         log_l = self.log_likelihood(self.particles, beams)
         best = int(np.argmax(log_l))
         rms = float(np.sqrt(np.mean(self._endpoint_miss(self.particles[best : best + 1], beams) ** 2)))

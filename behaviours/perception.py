@@ -79,7 +79,7 @@ class DetectBlocks(Leaf):
 
 class LocalizeArgs(LeafArgs):
     particles: int = arg(1000, description="number of particles", ge=10, le=20000)
-    model: Literal["document", "likelihood"] = arg("likelihood", description="measurement model")
+    model: Literal["document", "likelihood"] = arg("document", description="measurement model")
     alpha: float = arg(1.5, description="the document model's exponent", gt=0)
     sigma_hit: float = arg(0.06, unit="m", description="range noise of the likelihood field", gt=0)
     estimate: Literal["best", "mean"] = arg("mean", description="best particle or weighted mean")

@@ -26,7 +26,8 @@ def sonar_beams(reading: SonarReading, profile: RobotProfile) -> Beams:
     if not rows:
         return Beams.empty()
     x, y, a, r = (np.array(col, float) for col in zip(*rows, strict=True))
-    return Beams(x, y, a, r, np.full(len(r), profile.sonar.max_range))
+    n = len(r)
+    return Beams(x, y, a, r, np.full(n, profile.sonar.max_range), np.full(n, profile.sonar.beam_width / 2))
 
 
 def fiducial_beams(fiducials: list[DepthFiducial], camera: CameraSpec) -> Beams:
@@ -39,4 +40,5 @@ def fiducial_beams(fiducials: list[DepthFiducial], camera: CameraSpec) -> Beams:
         np.array([f.bearing for f in fiducials]),
         np.array([f.range for f in fiducials]),
         np.full(n, camera.depth_max * 0.98),
+        np.zeros(n),
     )

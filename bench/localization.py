@@ -1,0 +1,111 @@
+"""Localization benchmarks, the two measurement models side by side in one run:
+
+- tracking error against the simulator's truth on scripted tours (the bundled arena and generated
+  arenas with hidden walls): targets RMSE at most 3 cm and 2 degrees;
+- global localization from a uniform start: converged to within 10 cm inside 20 s of motion in at
+  least 90% of runs;
+- update time for 1000 particles: target at most 2 ms.
+
+The last line is one JSON object with every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
+from shelterbot.behaviours.sensing import fiducial_beams, sonar_beams, wheel_travel
+from shelterbot.behaviours.vision import extract_fiducials
+from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.generate import generate_arena
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+from shelterbot.sim.tour import ScriptedTour
+
+PROFILE = load_profile("rss2015")
+
+
+def run(arena, model: str, seconds: float, seed: int, start: str = "known", particles: int = 1000, **params):
+    """Run the filter on a tour; returns per-tick (position error, heading error) and update times."""
+    hal = make_sim_hal(arena, PROFILE, seed)
+    world = hal.world
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    pf = ParticleFilter(
+        grid, LocalizationParams(particles=particles, model=model, **params), np.random.default_rng(seed)
+    )
+    if start == "known":
+        pf.reset_at((arena.start.x, arena.start.y, arena.start.theta))
+    else:
+        pf.reset_uniform()
+    tour = ScriptedTour(world)
+    last = hal.devices["encoders"].read()
+    errors, times = [], []
+    for tick in range(int(seconds * 10)):
+        tour.step(tick)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        sonars = hal.devices["sonars"].read()
+        frame = hal.devices["camera"].read()
+        t0 = time.perf_counter()
+        pf.predict(*wheel_travel(last, enc, PROFILE), PROFILE.drive.wheel_base)
+        last = enc
+        beams = sonar_beams(sonars, PROFILE)
+        if frame is not None:
+            beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+        pf.update(beams, hal.clock.now())
+        pose, _ = pf.estimate()
+        times.append(time.perf_counter() - t0)
+        x, y, th = world.pose
+        errors.append(
+            (math.hypot(pose[0] - x, pose[1] - y), abs(math.atan2(math.sin(pose[2] - th), math.cos(pose[2] - th))))
+        )
+    return np.array(errors), np.array(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="fewer arenas and shorter tours")
+    opts = parser.parse_args()
+    n_arenas, seconds, n_global = (3, 30.0, 4) if opts.quick else (20, 90.0, 20)
+    arenas = [load_map()[0]] + [generate_arena(1000 + k) for k in range(n_arenas)]
+    figures: dict = {"arenas": len(arenas), "tour_s": seconds}
+    for model in ("document", "likelihood"):
+        pos, head, upd = [], [], []
+        for k, arena in enumerate(arenas):
+            errors, times = run(arena, model, seconds, seed=k)
+            pos.append(errors[:, 0])
+            head.append(errors[:, 1])
+            upd.append(times)
+        pos, head, upd = np.concatenate(pos), np.concatenate(head), np.concatenate(upd)
+        converged = 0
+        for k in range(n_global):
+            arena = generate_arena(2000 + k)
+            errors, _ = run(arena, model, 20.0, seed=100 + k, start="uniform")
+            converged += bool(errors[-1, 0] < 0.10)
+        figures[model] = {
+            "rmse_m": round(float(np.sqrt(np.mean(pos**2))), 4),
+            "rmse_deg": round(math.degrees(float(np.sqrt(np.mean(head**2)))), 3),
+            "p95_m": round(float(np.percentile(pos, 95)), 4),
+            "global_converged": f"{converged}/{n_global}",
+            "global_rate": round(converged / n_global, 3),
+            "update_ms_1000": round(float(np.median(upd)) * 1e3, 3),
+        }
+        f = figures[model]
+        print(
+            f"{model:10s} RMSE {f['rmse_m'] * 100:.1f} cm {f['rmse_deg']:.2f} deg (targets 3 cm, 2 deg); "
+            f"p95 {f['p95_m'] * 100:.1f} cm; global {f['global_converged']} within 10 cm after 20 s "
+            f"(target 90%); update {f['update_ms_1000']:.2f} ms (target 2 ms)"
+        )
+    ratio = figures["likelihood"]["update_ms_1000"] / max(figures["document"]["update_ms_1000"], 1e-9)
+    figures["likelihood_to_document_update_ratio"] = round(ratio, 3)
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
