@@ -36,6 +36,7 @@ class LocalizationParams(BaseModel):
     particles: int = Field(1000, ge=10, le=20000)
     model: Literal["document", "likelihood"] = "document"  # the better measured (bench/localization.py)
     alpha: float = Field(1.5, gt=0, description="the document model's exponent")
+    max_deviation_m: float = Field(0.5, gt=0, description="the document model caps each beam's deviation here")
     sigma_hit: float = Field(0.06, gt=0, description="the likelihood field's range noise (m)")
     z_rand: float = Field(0.1, ge=0, le=1, description="weight of unexplained readings")
     odom_trans: float = Field(0.05, ge=0, description="translation noise per metre travelled")
@@ -192,7 +193,8 @@ class ParticleFilter:
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
         p = self.params
         if p.model == "document":
-            sq = ((self._expected(particles, beams) - beams.range) ** 2).sum(axis=1)
+            dev = np.minimum(np.abs(self._expected(particles, beams) - beams.range), p.max_deviation_m)
+            sq = (dev**2).sum(axis=1)  # capped: one reading off an unmapped wall must not outvote the rest
             return -p.alpha * np.log(sq + 1e-4)
         miss = self._endpoint_miss(particles, beams)
         hit = np.exp(-0.5 * (miss / p.sigma_hit) ** 2)

@@ -5,6 +5,11 @@ robot's calibration; connected components per colour; the largest component abov
 per colour; the closest block is the largest of those. Distance is measured two ways and fused:
 the analytic D = R / sin(c P) (R the block's radius, P its radius in pixels, c calibrated) and the
 depth camera at the blob, used where it is valid (the depth camera has a minimum range).
+
+Measured on renders (bench/vision.py), the analytic figure is poor up close, where the camera sees
+the block's top as well as its face and the blob grows: about 20% short at 0.6 m, just where the
+depth camera has no reading. So a third figure is added and preferred there: the floor contact,
+the ground range of the ray through the blob's lowest row (blocks stand on the floor).
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ class BlockDetection:
     bearing: float  # radians in the robot frame, left positive
     distance_analytic: float  # camera to block, line of sight: R / sin(c P)
     distance_depth: float | None  # the same from the depth camera (None where it has no valid reading)
-    distance: float  # the fused figure: depth where valid, the analytic one elsewhere
+    distance_ground: float | None  # the same from where the blob's bottom meets the floor (None if cut off)
+    distance: float  # the fused figure: depth where valid, else the floor contact, else the analytic one
     ground_range: float  # horizontal distance from the camera
 
     def position_in_robot(self, camera: CameraSpec) -> tuple[float, float]:
@@ -84,13 +90,30 @@ def detect_blocks(
             values = values[np.isfinite(values)]
             if values.size >= max(3, area // 4):
                 measured = float(np.median(values)) * length
-        fused = measured if measured is not None else analytic
+        ground = None
+        bottom = int(stats[best, cv2.CC_STAT_TOP] + stats[best, cv2.CC_STAT_HEIGHT])
+        if bottom < camera.height - 1:  # the blob's lowest row is in the image: its floor contact
+            low = pixel_rays(camera, np.array([u]), np.array([bottom - 0.5]))
+            if float(low.dz[0]) < -1e-6:
+                s_floor = camera.z / -float(low.dz[0])
+                ground_range = s_floor * float(low.horizontal[0]) + vision.block_radius
+                ground = ground_range / horizontal * length  # as a line-of-sight distance to the centre
+        fused = measured if measured is not None else ground if ground is not None else analytic
         height = camera.z + fused / length * float(rays.dz[0])
         if height > vision.max_block_height:
             continue
         found.append(
             BlockDetection(
-                colour, u, v, area, float(rays.bearing[0]), analytic, measured, fused, fused / length * horizontal
+                colour,
+                u,
+                v,
+                area,
+                float(rays.bearing[0]),
+                analytic,
+                measured,
+                ground,
+                fused,
+                fused / length * horizontal,
             )
         )
     return sorted(found, key=lambda d: -d.area)
@@ -124,7 +147,9 @@ def extract_fiducials(
             valid = np.isfinite(values)
             if valid.sum() < max(2, (b - a) // 3):
                 continue
-            out.append(DepthFiducial(float(np.mean(bearing[row, a:b][valid])), float(np.mean(values[valid])), row))
+            # the median, not the mean: an interval across a wall's edge would otherwise average a near
+            # and a far wall into a distance to neither (measured: it misleads the filter)
+            out.append(DepthFiducial(float(np.median(bearing[row, a:b][valid])), float(np.median(values[valid])), row))
     return out
 
 

@@ -1,0 +1,146 @@
+"""Perception skills on real renders from the simulator: block detection, the document's sensor
+model, tracking on a tour, recovery after a kidnap, and mapping of a hidden wall."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
+from shelterbot.behaviours.mapping import RobotMap, fit_segments
+from shelterbot.behaviours.sensing import fiducial_beams, sonar_beams
+from shelterbot.behaviours.vision import detect_blocks, extract_fiducials, wall_distances
+from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+from shelterbot.maps.model import ArenaMap, Block, Bounds, Fiducial, Pose
+
+sys.path.insert(0, str(Path(__file__).parent.parent / "bench"))
+import localization as loc_bench
+
+RSS = load_profile("rss2015")
+
+
+def frame_of(arena, seed=0):
+    hal = make_sim_hal(arena, RSS, seed)
+    return hal, hal.devices["camera"].read()
+
+
+def room(**kw):
+    return ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.0, y=1.5), **kw)
+
+
+@pytest.mark.parametrize("distance", [0.6, 1.0, 1.5, 2.0])
+def test_a_block_is_detected_with_its_colour_bearing_and_distance(distance):
+    a = math.radians(12)
+    cam = 1.0 + RSS.camera.x
+    _, frame = frame_of(
+        room(blocks=[Block(x=cam + distance * math.cos(a), y=1.5 + distance * math.sin(a), colour="orange")])
+    )
+    found = detect_blocks(frame.rgb, frame.depth, frame.spec, RSS.vision)
+    assert [d.colour for d in found] == ["orange"]
+    best = found[0]
+    assert best.bearing == pytest.approx(a, abs=0.03)
+    assert best.ground_range == pytest.approx(distance, rel=0.1)
+    if distance < 0.8:  # the depth camera sees nothing this close: the floor contact is used
+        assert best.distance_depth is None and best.distance == best.distance_ground
+
+
+def test_the_closest_block_is_the_largest_and_marker_balls_are_not_blocks():
+    cam = 1.0 + RSS.camera.x
+    blocks = [Block(x=cam + 1.8, y=1.3, colour="blue"), Block(x=cam + 0.9, y=1.7, colour="red")]
+    fiducials = [Fiducial(x=4.95, y=1.5, top_colour="green", bottom_colour="yellow")]
+    _, frame = frame_of(room(blocks=blocks, fiducials=fiducials))
+    found = detect_blocks(frame.rgb, frame.depth, frame.spec, RSS.vision)
+    assert [d.colour for d in found] == ["red", "blue"]
+
+
+def test_depth_fiducials_and_wall_distances_see_the_walls():
+    hal, _ = frame_of(room())
+    hal.world.set_pose(2.5, 1.5, 0.0)
+    frame = hal.devices["camera"].read()
+    fids = extract_fiducials(frame.depth, frame.spec)
+    assert len(fids) >= 8
+    to_wall = 5.0 - (2.5 + RSS.camera.x)
+    for f in fids:  # the wall at x = 5 fills the view: each range is to_wall / cos(bearing)
+        assert f.range == pytest.approx(to_wall / math.cos(f.bearing), rel=0.04)
+    walls = wall_distances(frame.depth, frame.spec)
+    assert walls.ahead == pytest.approx(to_wall, rel=0.03)
+    hal.world.set_pose(4.0, 1.5, 0.0)  # 0.88 m from the wall: still in the depth camera's range
+    walls = wall_distances(hal.devices["camera"].read().depth, frame.spec)
+    assert walls.ahead == pytest.approx(5.0 - 4.0 - RSS.camera.x, abs=0.05)
+
+
+def test_the_documents_sensor_model_ranks_the_true_pose_above_displaced_ones():
+    arena, _ = load_map()
+    hal = make_sim_hal(arena, RSS, 0)
+    hal.world.set_pose(2.9, 0.7, 2.0)
+    frame = hal.devices["camera"].read()
+    beams = sonar_beams(hal.devices["sonars"].read(), RSS).concat(
+        sonar_beams(hal.devices["sonars"].read(), RSS),
+        fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec),
+    )
+    pf = ParticleFilter(
+        OccupancyGrid.from_map(arena, include_hidden=False),
+        LocalizationParams(model="document"),
+        np.random.default_rng(0),
+    )
+    truth = np.array([[2.9, 0.7, 2.0]])
+    shifted = np.array(
+        [
+            [2.9 + dx, 0.7 + dy, 2.0 + dth]
+            for dx, dy, dth in [
+                (0.1, 0, 0),
+                (-0.1, 0, 0),
+                (0, 0.1, 0),
+                (0, -0.1, 0),
+                (0, 0, 0.15),
+                (0, 0, -0.15),
+                (0.3, 0.2, 0.3),
+            ]
+        ]
+    )
+    scores = pf.log_likelihood(np.vstack([truth, shifted]), beams.valid())
+    assert scores[0] > scores[1:].max()
+
+
+def test_tracking_stays_within_bounds_on_a_tour():
+    arena, _ = load_map()
+    errors, _ = loc_bench.run(arena, "document", 25.0, seed=1)
+    assert np.sqrt(np.mean(errors[:, 0] ** 2)) < 0.08
+    assert errors[:, 0].max() < 0.25
+    assert math.degrees(np.sqrt(np.mean(errors[:, 1] ** 2))) < 5
+
+
+def test_line_fitting_breaks_at_corners():
+    pts = [[1.0, y] for y in np.linspace(0, 1, 10)] + [[1.0 + x, 1.0] for x in np.linspace(0.1, 0.9, 8)]
+    segments = fit_segments(np.array(pts) + np.random.default_rng(0).normal(0, 0.004, (18, 2)))
+    assert len(segments) == 2
+
+
+def test_mapping_adds_a_hidden_wall_and_nothing_along_known_walls():
+    hidden = [[(3.0, 0.8), (3.03, 0.8), (3.03, 2.2), (3.0, 2.2)]]
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.2, y=1.5), hidden_walls=hidden)
+    rmap = RobotMap(OccupancyGrid.from_map(arena, include_hidden=False))
+    hal = make_sim_hal(arena, RSS, 0)
+    frame = hal.devices["camera"].read()  # the hidden wall 1.8 m ahead
+    x, y, th = hal.world.pose
+    fids = extract_fiducials(frame.depth, frame.spec, rows=1, intervals=24)
+    cx = x + RSS.camera.x
+    pts = np.array([[cx + f.range * math.cos(th + f.bearing), y + f.range * math.sin(th + f.bearing)] for f in fids])
+    added = rmap.add_points(pts)
+    assert len(added) == 1
+    (ax, _ay), (bx, _by) = added[0]
+    assert ax == pytest.approx(3.0, abs=0.05) and bx == pytest.approx(3.0, abs=0.05)
+    assert rmap.grid.clearance(3.01, 1.5) == 0  # the robot's own map now has the wall
+    # looking at a wall the map already has adds nothing
+    hal.world.set_pose(3.5, 1.5, 0.0)
+    frame = hal.devices["camera"].read()
+    fids = extract_fiducials(frame.depth, frame.spec, rows=1, intervals=24)
+    pts = np.array(
+        [[3.5 + RSS.camera.x + f.range * math.cos(f.bearing), 1.5 + f.range * math.sin(f.bearing)] for f in fids]
+    )
+    assert rmap.add_points(pts) == []
