@@ -6,10 +6,11 @@ per colour; the closest block is the largest of those. Distance is measured two 
 the analytic D = R / sin(c P) (R the block's radius, P its radius in pixels, c calibrated) and the
 depth camera at the blob, used where it is valid (the depth camera has a minimum range).
 
-Measured on renders (bench/vision.py), the analytic figure is poor up close, where the camera sees
-the block's top as well as its face and the blob grows: about 20% short at 0.6 m, just where the
-depth camera has no reading. So a third figure is added and preferred there: the floor contact,
-the ground range of the ray through the blob's lowest row (blocks stand on the floor).
+Measured on renders (bench/vision.py), the analytic figure errs several times more than the other
+two (the camera looks down, so a blob holds the block's top as well as its face, and its size
+depends on more than the distance), and the depth camera has no reading closer than 0.8 m. So a
+third figure is added and preferred where depth is invalid: the floor contact, the ground range of
+the ray through the blob's lowest row (blocks stand on the floor). All three are reported.
 """
 
 from __future__ import annotations
@@ -71,52 +72,46 @@ def detect_blocks(
     c = vision.c_rad_per_px * 160 / camera.width
     found = []
     for colour, mask in colour_masks(rgb, vision).items():
-        count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        if count <= 1:
-            continue
-        best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        area = int(stats[best, cv2.CC_STAT_AREA])
-        if area < min_area:
-            continue
-        u, v = (float(x) for x in centroids[best])
-        rays = pixel_rays(camera, np.array([u]), np.array([v]))
-        length = float(rays.length[0])
-        horizontal = float(rays.horizontal[0])
-        pixel_radius = math.sqrt(area / math.pi)
-        analytic = vision.block_radius / math.sin(min(c * pixel_radius, math.pi / 2))
-        measured = None
-        if depth is not None:
-            values = depth[labels == best]
-            values = values[np.isfinite(values)]
-            if values.size >= max(3, area // 4):
-                measured = float(np.median(values)) * length
-        ground = None
-        bottom = int(stats[best, cv2.CC_STAT_TOP] + stats[best, cv2.CC_STAT_HEIGHT])
-        if bottom < camera.height - 1:  # the blob's lowest row is in the image: its floor contact
-            low = pixel_rays(camera, np.array([u]), np.array([bottom - 0.5]))
-            if float(low.dz[0]) < -1e-6:
-                s_floor = camera.z / -float(low.dz[0])
-                ground_range = s_floor * float(low.horizontal[0]) + vision.block_radius
-                ground = ground_range / horizontal * length  # as a line-of-sight distance to the centre
-        fused = measured if measured is not None else ground if ground is not None else analytic
-        height = camera.z + fused / length * float(rays.dz[0])
-        if height > vision.max_block_height:
-            continue
-        found.append(
-            BlockDetection(
-                colour,
-                u,
-                v,
-                area,
-                float(rays.bearing[0]),
-                analytic,
-                measured,
-                ground,
-                fused,
-                fused / length * horizontal,
-            )
-        )
+        _count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        for label in 1 + np.argsort(-stats[1:, cv2.CC_STAT_AREA]):  # largest first
+            if stats[label, cv2.CC_STAT_AREA] < min_area:
+                break
+            detection = _measure(colour, int(label), labels, stats, centroids, depth, camera, vision, c)
+            if detection is not None:  # the largest blob that can be a block (not a marker ball)
+                found.append(detection)
+                break
     return sorted(found, key=lambda d: -d.area)
+
+
+def _measure(colour, label, labels, stats, centroids, depth, camera, vision, c) -> BlockDetection | None:
+    """Bearing and distances of one blob; None when its centre stands higher than a block can."""
+    area = int(stats[label, cv2.CC_STAT_AREA])
+    u, v = (float(x) for x in centroids[label])
+    rays = pixel_rays(camera, np.array([u]), np.array([v]))
+    length = float(rays.length[0])
+    horizontal = float(rays.horizontal[0])
+    pixel_radius = math.sqrt(area / math.pi)
+    analytic = vision.block_radius / math.sin(min(c * pixel_radius, math.pi / 2))
+    measured = None
+    if depth is not None:
+        values = depth[labels == label]
+        values = values[np.isfinite(values)]
+        if values.size >= max(3, area // 4):
+            measured = float(np.median(values)) * length
+    ground = None
+    bottom = int(stats[label, cv2.CC_STAT_TOP] + stats[label, cv2.CC_STAT_HEIGHT])
+    if bottom < camera.height - 1:  # the blob's lowest row is in the image: its floor contact
+        low = pixel_rays(camera, np.array([u]), np.array([bottom - 0.5]))
+        if float(low.dz[0]) < -1e-6:
+            ground_range = camera.z / -float(low.dz[0]) * float(low.horizontal[0]) + vision.block_radius
+            ground = ground_range / horizontal * length  # as a line-of-sight distance to the centre
+    fused = measured if measured is not None else ground if ground is not None else analytic
+    height = camera.z + fused / length * float(rays.dz[0])
+    if height > vision.max_block_height:
+        return None
+    return BlockDetection(
+        colour, u, v, area, float(rays.bearing[0]), analytic, measured, ground, fused, fused / length * horizontal
+    )
 
 
 @dataclass(frozen=True)

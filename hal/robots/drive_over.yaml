@@ -64,7 +64,7 @@ vision:
   blur_kernel: 5              # Gaussian blur before thresholding
   min_area: 10                # pixels (at 160x120), below which a blob is noise
   block_radius: 0.025         # R in D = R / sin(c P)
-  c_rad_per_px: 0.0055        # c in A = c P, calibrated on rendered frames (bench/vision.py prints the fit)
+  c_rad_per_px: 0.0044        # c in A = c P, calibrated on rendered frames (bench/vision.py prints the fit)
   max_block_height: 0.12      # a blob whose centre is higher than this is not a block (a marker ball)
   # OpenCV HSV thresholds (H 0-180, S and V 0-255): [low, high] pairs; red wraps round, so it has two
   colours:

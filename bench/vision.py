@@ -1,0 +1,136 @@
+"""Vision benchmark on rendered frames with noise, blocks within 2 m of the camera:
+
+- precision and recall of block detection (targets at least 0.98 and 0.95): a detection is right
+  when a block of that colour is in view within 25% of the detected distance and 4 degrees of its
+  bearing;
+- median distance error of the fused figure, and of each method alone (target at most 10%);
+- the fitted calibration constant c of D = R / sin(c P);
+- milliseconds per frame at 160x120 and at 640x480.
+
+The last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from shelterbot.behaviours.vision import detect_blocks
+from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.generate import generate_arena
+from shelterbot.maps.model import COLOURS
+
+PROFILE = load_profile("rss2015")
+
+
+def scenes(n: int, seed: int, size: tuple[int, int] | None = None):
+    """Frames from random free poses in generated arenas, with 1-3 blocks placed in front (within 2 m)."""
+    rng = np.random.default_rng(seed)
+    made = 0
+    k = 0
+    while made < n:
+        arena = generate_arena(seed * 1000 + k)
+        k += 1
+        hal = make_sim_hal(arena.model_copy(update={"blocks": []}), PROFILE, seed + k, camera_size=size)
+        world = hal.world
+        for _ in range(25):
+            free = np.argwhere(world.grid.distance > 0.35)
+            i, j = free[rng.integers(0, len(free))]
+            x, y = world.grid.cell_centre(i, j)
+            th = rng.uniform(-math.pi, math.pi)
+            world.set_pose(float(x), float(y), float(th))
+            for b in list(world.blocks.values()):
+                world.remove_block(b)
+            truth = []
+            cam = world.to_world(PROFILE.camera.x, 0.0)
+            for colour in rng.choice(COLOURS, int(rng.integers(1, 4)), replace=False):
+                d, a = rng.uniform(0.5, 2.0), rng.uniform(-0.4, 0.4)
+                bx, by = cam[0] + d * math.cos(th + a), cam[1] + d * math.sin(th + a)
+                if world.grid.clearance(bx, by) < 0.06 or world.segments.cast(cam[0], cam[1], th + a, d) < d:
+                    continue
+                world.add_block(bx, by, str(colour), 1, float(rng.uniform(0, math.pi)))
+                truth.append((str(colour), d, a))
+            frame = hal.devices["camera"].read()
+            yield frame, truth
+            made += 1
+            if made >= n:
+                return
+
+
+def evaluate(n: int, seed: int):
+    tp = fp = fn = 0
+    errors = {"fused": [], "analytic": [], "depth": [], "ground": []}
+    pairs = []
+    for frame, truth in scenes(n, seed):
+        found = detect_blocks(frame.rgb, frame.depth, frame.spec, PROFILE.vision)
+        unmatched = list(truth)
+        for det in found:
+            match = None
+            for t in unmatched:
+                near = abs(det.ground_range - t[1]) < 0.25 * t[1]
+                if t[0] == det.colour and abs(det.bearing - t[2]) < math.radians(4) and near:
+                    match = t
+                    break
+            if match is None:
+                fp += 1
+                continue
+            unmatched.remove(match)
+            tp += 1
+            los = math.hypot(match[1], PROFILE.camera.z - 0.025)
+            horizontal = det.ground_range / det.distance
+            errors["fused"].append(abs(det.ground_range - match[1]) / match[1])
+            errors["analytic"].append(abs(det.distance_analytic * horizontal - match[1]) / match[1])
+            if det.distance_depth is not None:
+                errors["depth"].append(abs(det.distance_depth * horizontal - match[1]) / match[1])
+            if det.distance_ground is not None:
+                errors["ground"].append(abs(det.distance_ground * horizontal - match[1]) / match[1])
+            pairs.append((math.sqrt(det.area / math.pi), los))
+        fn += len(unmatched)
+    p_r = np.array(pairs)
+    c_fit = float(np.median(np.arcsin(PROFILE.vision.block_radius / p_r[:, 1]) / p_r[:, 0])) if len(p_r) else math.nan
+    return tp, fp, fn, {k: float(np.median(v)) if v else math.nan for k, v in errors.items()}, c_fit
+
+
+def timing(size: tuple[int, int], frames: int) -> float:
+    shots = list(scenes(frames, 77, size))
+    start = time.perf_counter()
+    for frame, _ in shots:
+        detect_blocks(frame.rgb, frame.depth, frame.spec, PROFILE.vision)
+    return (time.perf_counter() - start) / len(shots) * 1e3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="100 frames instead of 500")
+    opts = parser.parse_args()
+    n = 100 if opts.quick else 500
+    tp, fp, fn, errors, c_fit = evaluate(n, seed=3)
+    precision = tp / max(tp + fp, 1)
+    recall = tp / max(tp + fn, 1)
+    ms_small, ms_large = timing((160, 120), 30), timing((640, 480), 10)
+    figures = {
+        "frames": n,
+        "blocks": tp + fn,
+        "precision": round(precision, 4),
+        "recall": round(recall, 4),
+        "median_distance_error": {k: round(v, 4) for k, v in errors.items()},
+        "c_fit_rad_per_px": round(c_fit, 5),
+        "c_profile": PROFILE.vision.c_rad_per_px,
+        "ms_per_frame_160x120": round(ms_small, 3),
+        "ms_per_frame_640x480": round(ms_large, 3),
+        "ratio_640_to_160": round(ms_large / ms_small, 2),
+    }
+    print(f"{n} frames, {tp + fn} blocks: precision {precision:.3f} (target 0.98), recall {recall:.3f} (target 0.95)")
+    print("median distance error: " + ", ".join(f"{k} {v * 100:.1f}%" for k, v in errors.items()) + " (target 10%)")
+    print(f"fitted c = {c_fit:.5f} rad/px (profile {PROFILE.vision.c_rad_per_px})")
+    print(f"{ms_small:.2f} ms per frame at 160x120, {ms_large:.2f} ms at 640x480")
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
