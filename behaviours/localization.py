@@ -48,6 +48,10 @@ class LocalizationParams(BaseModel):
     inject: bool = Field(False, description="AMCL-style random particle injection")
     lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
     lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
+    footprint_clearance_m: float = Field(0.16, ge=0, description="particles nearer a wall than this are unlikely")
+    max_beams: int = Field(12, ge=2, le=200, description="beams used per correction (AMCL's max_beams)")
+    anneal: float = Field(0.1, ge=0, le=1, description="likelihood exponent while the cloud is wide (0: off)")
+    global_particles: int = Field(5000, ge=10, le=50000, description="particles after a uniform reset")
     update_min_m: float = Field(0.03, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
     update_min_rad: float = Field(0.05, ge=0, description="or this much turning (update_min_a)")
 
@@ -75,6 +79,13 @@ class Beams:
 
     def valid(self) -> Beams:
         keep = np.isfinite(self.range) & (self.range < self.max_range)
+        return Beams(*(getattr(self, f)[keep] for f in _BEAM_FIELDS))
+
+    def thinned(self, most: int) -> Beams:
+        """At most `most` beams, evenly spread over the list (AMCL's max_beams)."""
+        if len(self) <= most:
+            return self
+        keep = np.linspace(0, len(self) - 1, most).round().astype(int)
         return Beams(*(getattr(self, f)[keep] for f in _BEAM_FIELDS))
 
     @staticmethod
@@ -124,8 +135,11 @@ class ParticleFilter:
         self.bad_since = None
 
     def reset_uniform(self) -> None:
-        """The collision state's reset: particles spread over the free space the robot fits in."""
-        self.particles = self._random_free(self.params.particles)
+        """The collision state's reset: particles spread over the free space the robot fits in.
+
+        More particles cover the whole arena than are needed to track one pose (AMCL adapts its
+        count with KLD sampling); resampling brings the count back down once they agree."""
+        self.particles = self._random_free(max(self.params.global_particles, self.params.particles))
         self._uniform_weights()
         self.bad_since = None
 
@@ -203,12 +217,17 @@ class ParticleFilter:
     def update(self, beams: Beams, t: float, force: bool = False) -> UpdateResult:
         """Weigh the particles by the readings. Skipped until the robot has moved enough since the
         last correction (the same readings from the same place are not new evidence)."""
-        beams = beams.valid()
+        beams = beams.valid().thinned(self.params.max_beams)
         moved = self.travel[0] >= self.params.update_min_m or self.travel[1] >= self.params.update_min_rad
         if len(beams) < 2 or not (moved or force):
             return UpdateResult(False, 0.0, False, False)
         self.travel = (0.0, 0.0)
         log_l = self.log_likelihood(self.particles, beams)
+        # The footprint cannot overlap a wall: particles whose centre is closer to one than the
+        # half-side are unlikely whatever the ranges say (this keeps a robot scraping along a wall
+        # that no sensor faces from drifting into it on odometry).
+        inside = self.grid.clearance(self.particles[:, 0], self.particles[:, 1]) < self.params.footprint_clearance_m
+        log_l = np.where(inside, log_l - 8.0, log_l)
         best = int(np.argmax(log_l))
         rms = float(np.sqrt(np.mean(self._endpoint_miss(self.particles[best : best + 1], beams) ** 2)))
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
@@ -220,6 +239,8 @@ class ParticleFilter:
             mean_beam = float(np.exp(np.mean(log_l) / len(beams)))
             self.w_slow += 0.001 * (mean_beam - self.w_slow) if self.w_slow else mean_beam
             self.w_fast += 0.1 * (mean_beam - self.w_fast) if self.w_fast else mean_beam
+        if self.params.anneal and self._spread() > self.params.lost_spread_m:
+            log_l = log_l * self.params.anneal  # while the cloud is wide, trust each update less
         self.log_w = self.log_w + log_l
         self.log_w -= self.log_w.max()
         w = np.exp(self.log_w)
@@ -228,6 +249,8 @@ class ParticleFilter:
         n_eff = 1.0 / np.sum(self.weights**2)
         if n_eff < self.params.resample_ratio * len(self.weights):
             index = systematic_resample(self.weights)
+            if len(index) > self.params.particles and self._spread() < 2 * self.params.lost_spread_m:
+                index = index[:: len(index) // self.params.particles][: self.params.particles]
             self.particles = self.particles[index]
             self.best_index = int(np.searchsorted(index, best)) if best in index else 0
             self._uniform_weights()
@@ -257,9 +280,13 @@ class ParticleFilter:
             return self.particles[self.best_index].copy(), cov
         return mean, cov
 
+    def _spread(self) -> float:
+        w = self.weights
+        mx, my = float(np.dot(w, self.particles[:, 0])), float(np.dot(w, self.particles[:, 1]))
+        return math.sqrt(float(np.dot(w, (self.particles[:, 0] - mx) ** 2 + (self.particles[:, 1] - my) ** 2)))
+
     def is_lost(self, t: float) -> bool:
-        _, cov = self.estimate()
-        spread = math.sqrt(max(cov[0, 0] + cov[1, 1], 0.0))
+        spread = self._spread()
         bad = self.bad_since is not None and t - self.bad_since >= self.params.lost_after_bad_s
         return spread > self.params.lost_spread_m or bad
 

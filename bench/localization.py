@@ -58,9 +58,10 @@ def run(arena, model: str, seconds: float, seed: int, start: str = "known", part
         beams = sonar_beams(sonars, PROFILE)
         if frame is not None:
             beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
-        pf.update(beams, hal.clock.now())
+        result = pf.update(beams, hal.clock.now())
         pose, _ = pf.estimate()
-        times.append(time.perf_counter() - t0)
+        if result.corrected or result.unmapped:  # time the ticks that weighed the particles
+            times.append(time.perf_counter() - t0)
         x, y, th = world.pose
         errors.append(
             (math.hypot(pose[0] - x, pose[1] - y), abs(math.atan2(math.sin(pose[2] - th), math.cos(pose[2] - th))))
@@ -75,6 +76,8 @@ def main() -> None:
     n_arenas, seconds, n_global = (3, 30.0, 4) if opts.quick else (20, 90.0, 20)
     arenas = [load_map()[0]] + [generate_arena(1000 + k) for k in range(n_arenas)]
     figures: dict = {"arenas": len(arenas), "tour_s": seconds}
+    grid = OccupancyGrid.from_map(arenas[0], include_hidden=False)
+    grid.cast(np.zeros(4), np.zeros(4), np.zeros(4), 1.0)  # compile (or load) the numba kernel before timing
     for model in ("document", "likelihood"):
         pos, head, upd = [], [], []
         for k, arena in enumerate(arenas):
@@ -94,7 +97,7 @@ def main() -> None:
             "p95_m": round(float(np.percentile(pos, 95)), 4),
             "global_converged": f"{converged}/{n_global}",
             "global_rate": round(converged / n_global, 3),
-            "update_ms_1000": round(float(np.median(upd)) * 1e3, 3),
+            "update_ms_1000": round(float(np.median(upd)) * 1e3, 3),  # a full update: predict, weigh, estimate
         }
         f = figures[model]
         print(

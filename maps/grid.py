@@ -55,6 +55,7 @@ class OccupancyGrid:
         step = np.maximum(self.distance - half, half).astype(np.float32)
         step[self.distance < half] = 0.0
         self._step = step.ravel()
+        self._step2d = np.ascontiguousarray(step / np.float32(self.resolution))  # in cells, for the kernel
 
     @classmethod
     def from_map(cls, arena: ArenaMap, include_hidden: bool, resolution: float = DEFAULT_RESOLUTION_M):
@@ -98,7 +99,29 @@ class OccupancyGrid:
     def cast(self, x, y, angle, max_range: float) -> np.ndarray:
         """Distances from points (x, y) along headings `angle` to the first wall, at most `max_range`.
 
-        All arguments broadcast; the result has their common shape (float32)."""
+        All arguments broadcast; the result has their common shape (float32). Compiled with numba
+        when it is installed (the default); the vectorised numpy version below otherwise."""
+        if _cast_kernel is not None:
+            x, y, angle = np.broadcast_arrays(
+                np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
+            )
+            out = np.empty(x.size, np.float32)
+            _cast_kernel(
+                np.ascontiguousarray(x).ravel(),
+                np.ascontiguousarray(y).ravel(),
+                np.ascontiguousarray(angle).ravel(),
+                self._step2d,
+                np.float32(self.x0),
+                np.float32(self.y0),
+                np.float32(1.0 / self.resolution),
+                np.float32(max_range),
+                out,
+            )
+            return out.reshape(x.shape)
+        return self.cast_numpy(x, y, angle, max_range)
+
+    def cast_numpy(self, x, y, angle, max_range: float) -> np.ndarray:
+        """The same cast in plain numpy (vectorised sphere tracing plus a dense march)."""
         x, y, angle = np.broadcast_arrays(
             np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
         )
@@ -143,3 +166,37 @@ class OccupancyGrid:
                 first = hit.argmax(axis=1)
                 t[active[sl]] = tt[np.arange(tt.shape[0]), first]
         return np.minimum(t * np.float32(self.resolution), np.float32(max_range)).reshape(shape)
+
+
+def _make_kernel():
+    """Sphere tracing compiled by numba: the same steps as `cast_numpy`, one ray at a time."""
+    try:
+        import numba
+    except ImportError:  # numba is a dependency; this keeps the grid usable without it
+        return None
+
+    @numba.njit(cache=True, nogil=True, parallel=True)
+    def kernel(xs, ys, angles, step, x0, y0, inv, max_range, out):  # pragma: no cover - compiled
+        rows, cols = step.shape
+        limit = max_range * inv
+        for k in numba.prange(xs.size):
+            px = (xs[k] - x0) * inv
+            py = (ys[k] - y0) * inv
+            dx = np.cos(angles[k])
+            dy = np.sin(angles[k])
+            t = 0.0
+            while t < limit:
+                j = int(px + t * dx)
+                i = int(py + t * dy)
+                j = 0 if j < 0 else cols - 1 if j >= cols else j
+                i = 0 if i < 0 else rows - 1 if i >= rows else i
+                s = step[i, j]
+                if s == 0.0:
+                    break
+                t += s
+            out[k] = min(t, limit) / inv
+
+    return kernel
+
+
+_cast_kernel = _make_kernel()
