@@ -48,6 +48,9 @@ class LocalizationParams(BaseModel):
     inject: bool = Field(False, description="AMCL-style random particle injection")
     lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
     lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
+    lost_fit_m: float = Field(
+        0.08, gt=0, description="a running mean of the best particle's RMS miss above this is lost"
+    )
     footprint_clearance_m: float = Field(0.16, ge=0, description="particles nearer a wall than this are unlikely")
     max_beams: int = Field(12, ge=2, le=200, description="beams used per correction (AMCL's max_beams)")
     anneal: float = Field(0.1, ge=0, le=1, description="likelihood exponent while the cloud is wide (0: off)")
@@ -122,6 +125,7 @@ class ParticleFilter:
         self.w_slow = self.w_fast = 0.0
         self.last_pose = np.zeros(3)
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
+        self.fit = 0.0  # running mean of the best particle's RMS miss: how well the map explains the readings
 
     # ---- initialisation ----------------------------------------------------------------------
 
@@ -133,6 +137,7 @@ class ParticleFilter:
         self._uniform_weights()
         self.last_pose = np.array(pose, float)
         self.bad_since = None
+        self.fit = 0.0
 
     def reset_uniform(self) -> None:
         """The collision state's reset: particles spread over the free space the robot fits in.
@@ -142,6 +147,7 @@ class ParticleFilter:
         self.particles = self._random_free(max(self.params.global_particles, self.params.particles))
         self._uniform_weights()
         self.bad_since = None
+        self.fit = 0.0
 
     def _random_free(self, n: int) -> np.ndarray:
         free = np.argwhere(self.grid.distance > ROBOT_CLEARANCE_M)
@@ -230,6 +236,7 @@ class ParticleFilter:
         log_l = np.where(inside, log_l - 8.0, log_l)
         best = int(np.argmax(log_l))
         rms = float(np.sqrt(np.mean(self._endpoint_miss(self.particles[best : best + 1], beams) ** 2)))
+        self.fit += 0.2 * (rms - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
             self.bad_since = t if self.bad_since is None else self.bad_since
             return UpdateResult(False, rms, True, False)
@@ -288,7 +295,7 @@ class ParticleFilter:
     def is_lost(self, t: float) -> bool:
         spread = self._spread()
         bad = self.bad_since is not None and t - self.bad_since >= self.params.lost_after_bad_s
-        return spread > self.params.lost_spread_m or bad
+        return spread > self.params.lost_spread_m or bad or self.fit > self.params.lost_fit_m
 
     def thinned(self, k: int = 100) -> list[list[float]]:
         """A few particles for the viewer (a systematic draw, so they show the distribution)."""

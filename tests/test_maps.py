@@ -128,3 +128,15 @@ def test_map_commands(tmp_path):
             == 0
         )
         assert len(load_arena_yaml(conv).blocks) == 17
+
+
+def test_compiled_and_numpy_casts_agree():
+    arena = generate_arena(4)
+    grid = OccupancyGrid.from_map(arena, include_hidden=True)
+    rng = np.random.default_rng(0)
+    free = np.argwhere(grid.distance > 0.1)
+    pick = free[rng.integers(0, len(free), 5000)]
+    x, y = grid.cell_centre(pick[:, 0], pick[:, 1])
+    angle = rng.uniform(-math.pi, math.pi, 5000)
+    compiled, plain = grid.cast(x, y, angle, 6.0), grid.cast_numpy(x, y, angle, 6.0)
+    assert np.percentile(np.abs(compiled - plain), 99) <= grid.resolution
