@@ -144,3 +144,26 @@ def test_mapping_adds_a_hidden_wall_and_nothing_along_known_walls():
         [[3.5 + RSS.camera.x + f.range * math.cos(f.bearing), 1.5 + f.range * math.sin(f.bearing)] for f in fids]
     )
     assert rmap.add_points(pts) == []
+
+
+def test_a_mission_localizes_and_detects_blocks_in_the_simulator(tmp_path):
+    from shelterbot.engine.loader import load_mission
+    from shelterbot.engine.runner import Engine
+    from shelterbot.engine.trace import Trace, read_trace
+
+    root = Path(__file__).parent.parent
+    mission = load_mission(root / "missions" / "examples" / "look_around.yaml")
+    arena, _ = load_map()
+    hal = make_sim_hal(arena, RSS, 0)
+    engine = Engine(mission, hal, Trace(tmp_path / "look.mcap"), seed=0, prior_map=arena.prior())
+    result = engine.run()
+    assert result.outcome == "success"
+    pose = engine.board.get("pose")
+    x, y, th = hal.world.pose
+    assert math.hypot(pose[0] - x, pose[1] - y) < 0.08
+    assert abs(math.atan2(math.sin(pose[2] - th), math.cos(pose[2] - th))) < 0.08
+    assert engine.board.get("sightings") > 0
+    assert engine.board.get("lost") is False
+    trace = read_trace(tmp_path / "look.mcap")
+    assert trace.schemas["/localization/pose"] == "foxglove.PoseInFrame"
+    assert trace.topic("/localization/particles")

@@ -1,0 +1,40 @@
+"""Open-loop driving leaves: the simplest motion primitives, for scripted missions and tests."""
+
+from __future__ import annotations
+
+from ..engine.registry import Leaf, LeafArgs, Status, arg, register
+
+
+class DriveArgs(LeafArgs):
+    forward: float = arg(0.0, unit="m/s", description="forward speed", ge=-0.5, le=0.5)
+    turn: float = arg(0.0, unit="rad/s", description="turning speed, counter-clockwise positive", ge=-3.0, le=3.0)
+    seconds: float = arg(description="how long to drive", ge=0)
+
+
+@register
+class Drive(Leaf):
+    """Drive at a set forward and turning speed for a time, then stop and succeed (open loop)."""
+
+    kind = "Drive"
+    Args = DriveArgs
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        profile = self.ctx.services["profile"]
+        d = profile.drive
+        v, w = self.args.forward, self.args.turn
+        left = (v - w * d.wheel_base / 2) / d.wheel_radius
+        right = (v + w * d.wheel_base / 2) / d.wheel_radius
+        self.ctx.hal.devices["drive"].set_velocity(left, right)
+        self.end_time = self.ctx.clock.now() + self.args.seconds
+
+    def step(self) -> Status:
+        if self.ctx.clock.now() < self.end_time:
+            return Status.RUNNING
+        self.ctx.hal.devices["drive"].stop()
+        return Status.SUCCESS
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.hal.devices["drive"].stop()
