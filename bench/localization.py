@@ -46,6 +46,8 @@ def run(arena, model: str, seconds: float, seed: int, start: str = "known", part
     tour = ScriptedTour(world)
     last = hal.devices["encoders"].read()
     errors, times = [], []
+    travelled = 0.0
+    previous = world.pose
     for tick in range(int(seconds * 10)):
         tour.step(tick)
         hal.clock.sleep_until((tick + 1) * 0.1)
@@ -63,9 +65,12 @@ def run(arena, model: str, seconds: float, seed: int, start: str = "known", part
         if result.corrected or result.unmapped:  # time the ticks that weighed the particles
             times.append(time.perf_counter() - t0)
         x, y, th = world.pose
+        travelled += math.hypot(x - previous[0], y - previous[1])
+        previous = (x, y, th)
         errors.append(
             (math.hypot(pose[0] - x, pose[1] - y), abs(math.atan2(math.sin(pose[2] - th), math.cos(pose[2] - th))))
         )
+    run.travelled = travelled  # metres driven on the last tour, for the report
     return np.array(errors), np.array(times)
 
 
@@ -80,8 +85,10 @@ def main() -> None:
     grid.cast(np.zeros(4), np.zeros(4), np.zeros(4), 1.0)  # compile (or load) the numba kernel before timing
     for model in ("document", "likelihood"):
         pos, head, upd = [], [], []
+        metres = 0.0
         for k, arena in enumerate(arenas):
             errors, times = run(arena, model, seconds, seed=k)
+            metres += run.travelled
             pos.append(errors[:, 0])
             head.append(errors[:, 1])
             upd.append(times)
@@ -98,6 +105,7 @@ def main() -> None:
             "global_converged": f"{converged}/{n_global}",
             "global_rate": round(converged / n_global, 3),
             "update_ms_1000": round(float(np.median(upd)) * 1e3, 3),  # a full update: predict, weigh, estimate
+            "tour_m": round(metres, 1),
         }
         f = figures[model]
         print(
