@@ -105,22 +105,25 @@ class Blackboard:
             self.decls[decl.name] = decl
             self.values[decl.name] = default_for(decl.type) if decl.default is None else _copy(decl.default)
         self.changed = set(self.values)
+        self._checks = {name: _CHECKS[d.type] for name, d in self.decls.items()}  # the hot path's lookups
+        self._floats = {name for name, d in self.decls.items() if d.type == "float"}
 
     def get(self, key: str) -> Any:
         return self.values[key]
 
     def set(self, key: str, value: Any) -> None:
-        decl = self.decls.get(key)
-        if decl is None:
+        check = self._checks.get(key)
+        if check is None:
             raise KeyError(f"blackboard key '{key}' is not declared")
-        if not _CHECKS[decl.type](value):
+        if not check(value):
+            decl = self.decls[key]
             raise BlackboardTypeError(
                 f"blackboard key '{key}' is declared {decl.type}, got {type(value).__name__} {value!r}"
             )
-        if decl.type == "float" and isinstance(value, int):
+        if key in self._floats and type(value) is int:
             value = float(value)
         old = self.values[key]
-        if old is not value and not _same(old, value):
+        if old is not value and (type(old) is not type(value) or not _same(old, value)):
             self.values[key] = value
             self.changed.add(key)
 
