@@ -48,8 +48,9 @@ class LocalizationParams(BaseModel):
     inject: bool = Field(False, description="AMCL-style random particle injection")
     lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
     lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
-    lost_fit_m: float = Field(
-        0.08, gt=0, description="a running mean of the best particle's RMS miss above this is lost"
+    explained_m: float = Field(0.08, gt=0, description="a beam whose end point misses the map by more is unexplained")
+    lost_unexplained: float = Field(
+        0.3, gt=0, le=1, description="a running share of unexplained beams above this is lost"
     )
     footprint_clearance_m: float = Field(0.16, ge=0, description="particles nearer a wall than this are unlikely")
     max_beams: int = Field(12, ge=2, le=200, description="beams used per correction (AMCL's max_beams)")
@@ -125,7 +126,7 @@ class ParticleFilter:
         self.w_slow = self.w_fast = 0.0
         self.last_pose = np.zeros(3)
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
-        self.fit = 0.0  # running mean of the best particle's RMS miss: how well the map explains the readings
+        self.fit = 0.0  # running share of beams the best particle leaves unexplained
 
     # ---- initialisation ----------------------------------------------------------------------
 
@@ -235,8 +236,12 @@ class ParticleFilter:
         inside = self.grid.clearance(self.particles[:, 0], self.particles[:, 1]) < self.params.footprint_clearance_m
         log_l = np.where(inside, log_l - 8.0, log_l)
         best = int(np.argmax(log_l))
-        rms = float(np.sqrt(np.mean(self._endpoint_miss(self.particles[best : best + 1], beams) ** 2)))
-        self.fit += 0.2 * (rms - self.fit)
+        misses = self._endpoint_miss(self.particles[best : best + 1], beams)[0]
+        rms = float(np.sqrt(np.mean(misses**2)))
+        # Lost or not is judged on the share of beams the best particle leaves unexplained: a wall
+        # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
+        unexplained = float(np.mean(misses > self.params.explained_m))
+        self.fit += 0.2 * (unexplained - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
             self.bad_since = t if self.bad_since is None else self.bad_since
             return UpdateResult(False, rms, True, False)
@@ -295,7 +300,7 @@ class ParticleFilter:
     def is_lost(self, t: float) -> bool:
         spread = self._spread()
         bad = self.bad_since is not None and t - self.bad_since >= self.params.lost_after_bad_s
-        return spread > self.params.lost_spread_m or bad or self.fit > self.params.lost_fit_m
+        return spread > self.params.lost_spread_m or bad or self.fit > self.params.lost_unexplained
 
     def thinned(self, k: int = 100) -> list[list[float]]:
         """A few particles for the viewer (a systematic draw, so they show the distribution)."""
