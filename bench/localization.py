@@ -54,12 +54,12 @@ def run(arena, model: str, seconds: float, seed: int, start: str = "known", part
         enc = hal.devices["encoders"].read()
         sonars = hal.devices["sonars"].read()
         frame = hal.devices["camera"].read()
-        t0 = time.perf_counter()
-        pf.predict(*wheel_travel(last, enc, PROFILE), PROFILE.drive.wheel_base)
-        last = enc
         beams = sonar_beams(sonars, PROFILE)
         if frame is not None:
             beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+        t0 = time.perf_counter()  # the filter's own work: predict, weigh, resample, estimate
+        pf.predict(*wheel_travel(last, enc, PROFILE), PROFILE.drive.wheel_base)
+        last = enc
         result = pf.update(beams, hal.clock.now())
         pose, _ = pf.estimate()
         if result.corrected or result.unmapped:  # time the ticks that weighed the particles

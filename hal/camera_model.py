@@ -7,6 +7,7 @@ what a depth camera reports.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -40,9 +41,23 @@ class PixelRays:
 def pixel_rays(spec: CameraSpec, u: np.ndarray | None = None, v: np.ndarray | None = None) -> PixelRays:
     """Rays through pixel centres (all of them, or the given pixel coordinates)."""
     if u is None or v is None:
-        cols = np.arange(spec.width, dtype=np.float32) + 0.5
-        rows = np.arange(spec.height, dtype=np.float32) + 0.5
-        u, v = np.meshgrid(cols, rows)
+        return _all_rays(spec)
+    return _rays(spec, u, v)
+
+
+@functools.lru_cache(maxsize=8)
+def _all_rays(spec: CameraSpec) -> PixelRays:
+    """Every pixel's ray: the same for every frame of a camera, so computed once."""
+    cols = np.arange(spec.width, dtype=np.float32) + 0.5
+    rows = np.arange(spec.height, dtype=np.float32) + 0.5
+    u, v = np.meshgrid(cols, rows)
+    rays = _rays(spec, u, v)
+    for array in (rays.dx, rays.dy, rays.dz):
+        array.flags.writeable = False
+    return rays
+
+
+def _rays(spec: CameraSpec, u: np.ndarray, v: np.ndarray) -> PixelRays:
     xn = (np.asarray(u, np.float32) - spec.width / 2) / np.float32(spec.fx)
     yn = (np.asarray(v, np.float32) - spec.height / 2) / np.float32(spec.fy)
     cp, sp = math.cos(spec.pitch), math.sin(spec.pitch)
