@@ -115,6 +115,41 @@ def test_tracking_stays_within_bounds_on_a_tour():
     assert math.degrees(np.sqrt(np.mean(errors[:, 1] ** 2))) < 5
 
 
+def test_the_filter_recovers_after_a_kidnap_once_reset():
+    from shelterbot.behaviours.sensing import wheel_travel
+    from shelterbot.sim.faults import Faults
+    from shelterbot.sim.tour import ScriptedTour
+
+    arena, _ = load_map()
+    hal = make_sim_hal(arena, RSS, 0, Faults(kidnap_at_s=5.0))
+    world = hal.world
+    pf = ParticleFilter(
+        OccupancyGrid.from_map(arena, include_hidden=False), LocalizationParams(), np.random.default_rng(0)
+    )
+    pf.reset_at((arena.start.x, arena.start.y, arena.start.theta))
+    tour = ScriptedTour(world)
+    last = hal.devices["encoders"].read()
+    errors = []
+    for tick in range(400):
+        tour.step(tick)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        if tick == 55:  # the collision state's reset, just after the kidnap
+            assert pf.is_lost(hal.clock.now())  # the kidnap was noticed
+            pf.reset_uniform()
+        enc = hal.devices["encoders"].read()
+        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
+        last = enc
+        frame = hal.devices["camera"].read()
+        beams = sonar_beams(hal.devices["sonars"].read(), RSS)
+        beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+        pf.update(beams, hal.clock.now())
+        pose, _ = pf.estimate()
+        x, y, _ = world.pose
+        errors.append(math.hypot(pose[0] - x, pose[1] - y))
+    assert errors[54] > 0.3  # kidnapped: the estimate was well off
+    assert max(errors[-50:]) < 0.05  # recovered, and stayed recovered
+
+
 def test_line_fitting_breaks_at_corners():
     pts = [[1.0, y] for y in np.linspace(0, 1, 10)] + [[1.0 + x, 1.0] for x in np.linspace(0.1, 0.9, 8)]
     segments = fit_segments(np.array(pts) + np.random.default_rng(0).normal(0, 0.004, (18, 2)))
