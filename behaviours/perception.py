@@ -12,7 +12,7 @@ from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from ..maps.grid import OccupancyGrid
 from .localization import LocalizationParams, ParticleFilter
 from .mapping import RobotMap
-from .sensing import fiducial_beams, sonar_beams, wheel_travel
+from .sensing import observation_beams, wheel_travel
 from .vision import detect_blocks, extract_fiducials
 
 
@@ -143,16 +143,12 @@ class Localize(Leaf):
         ctx.services["last_encoders"] = enc
         if last is not None:
             pf.predict(*wheel_travel(last, enc, profile), profile.drive.wheel_base)
-        beams = [sonar_beams(ctx.read("sonars"), profile)]
-        fiducials = []
-        if self.args.use_fiducials and "camera" in ctx.hal.devices:
-            frame = ctx.read("camera")
-            if frame is not None and frame.depth is not None:
-                fiducials = extract_fiducials(frame.depth, frame.spec)
-                beams.append(fiducial_beams(fiducials, frame.spec))
-                ctx.services["last_frame"] = frame
+        frame = ctx.read("camera") if self.args.use_fiducials and "camera" in ctx.hal.devices else None
+        if frame is not None and frame.depth is not None:
+            ctx.services["last_frame"] = frame  # for the mapper, if these readings show a new wall
+        beams = observation_beams(ctx.read("sonars"), frame, profile, self.args.use_fiducials)
         t = ctx.clock.now()
-        result = pf.update(beams[0].concat(*beams), t)
+        result = pf.update(beams, t)
         pose, cov = pf.estimate()
         lost = pf.is_lost(t)
         since = ctx.services.get("lost_since")

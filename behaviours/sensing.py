@@ -42,3 +42,14 @@ def fiducial_beams(fiducials: list[DepthFiducial], camera: CameraSpec) -> Beams:
         np.full(n, camera.depth_max * 0.98),
         np.zeros(n),
     )
+
+
+def observation_beams(sonars: SonarReading, frame, profile: RobotProfile, use_fiducials: bool = True) -> Beams:
+    """All the beams one tick offers the filter: the sonars, and the depth fiducials when a frame
+    with depth came (a dropped frame gives the sonars alone)."""
+    beams = sonar_beams(sonars, profile)
+    if use_fiducials and frame is not None and frame.depth is not None:
+        from .vision import extract_fiducials
+
+        beams = Beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+    return beams

@@ -19,8 +19,7 @@ import time
 import numpy as np
 
 from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
-from shelterbot.behaviours.sensing import fiducial_beams, sonar_beams, wheel_travel
-from shelterbot.behaviours.vision import extract_fiducials
+from shelterbot.behaviours.sensing import observation_beams, wheel_travel
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena
@@ -54,9 +53,7 @@ def run(arena, model: str, seconds: float, seed: int, start: str = "known", part
         enc = hal.devices["encoders"].read()
         sonars = hal.devices["sonars"].read()
         frame = hal.devices["camera"].read()
-        beams = sonar_beams(sonars, PROFILE)
-        if frame is not None:
-            beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+        beams = observation_beams(sonars, frame, PROFILE)
         t0 = time.perf_counter()  # the filter's own work: predict, weigh, resample, estimate
         pf.predict(*wheel_travel(last, enc, PROFILE), PROFILE.drive.wheel_base)
         last = enc

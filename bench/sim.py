@@ -29,6 +29,8 @@ def tour(seconds: float, sensors: bool, seed: int = 0) -> float:
     drive, sonars, camera = hal.devices["drive"], hal.devices["sonars"], hal.devices["camera"]
     world = hal.world
     turning = 0
+    camera.read()  # load the compiled kernels before timing: a one-off cost per process (about 0.4 s)
+    sonars.read()
     start = time.perf_counter()
     for tick in range(int(seconds * 10)):
         if sensors:

@@ -13,6 +13,8 @@ class SegmentSet:
     def __init__(self, starts: np.ndarray, ends: np.ndarray):
         self.p = starts.astype(np.float64)
         self.e = (ends - starts).astype(np.float64)
+        self._px, self._py = np.ascontiguousarray(self.p[:, 0]), np.ascontiguousarray(self.p[:, 1])
+        self._ex, self._ey = np.ascontiguousarray(self.e[:, 0]), np.ascontiguousarray(self.e[:, 1])
 
     @classmethod
     def from_map(cls, arena: ArenaMap, include_hidden: bool) -> SegmentSet:
@@ -27,8 +29,23 @@ class SegmentSet:
         return cls(np.array(starts), np.array(ends))
 
     def cast(self, x, y, angle, max_range: float) -> np.ndarray:
-        """Distance along each ray to the nearest wall edge, at most `max_range`; inputs broadcast."""
+        """Distance along each ray to the nearest wall edge, at most `max_range`; inputs broadcast.
+        Compiled with numba (the vectorised numpy solve below when numba is missing)."""
         x, y, angle = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(angle, float))
+        if _segment_cast is not None:
+            out = np.empty(x.size)
+            _segment_cast(
+                np.ascontiguousarray(x).ravel(),
+                np.ascontiguousarray(y).ravel(),
+                np.ascontiguousarray(angle).ravel(),
+                self._px,
+                self._py,
+                self._ex,
+                self._ey,
+                float(max_range),
+                out,
+            )
+            return out.reshape(x.shape)
         shape = x.shape
         ox, oy = x.reshape(-1, 1), y.reshape(-1, 1)
         dx, dy = np.cos(angle).reshape(-1, 1), np.sin(angle).reshape(-1, 1)
@@ -42,3 +59,34 @@ class SegmentSet:
         valid = (np.abs(denom) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
         t = np.where(valid, t, np.inf).min(axis=1)
         return np.minimum(t, max_range).reshape(shape)
+
+
+def _make_kernel():
+    try:
+        import numba
+    except ImportError:  # numba is a dependency; the numpy solve still works without it
+        return None
+
+    @numba.njit(cache=True, nogil=True)
+    def kernel(ox, oy, angles, px, py, ex, ey, max_range, out):  # pragma: no cover
+        """Exact distances along rays to the nearest of a set of segments (p + u e, u in [0, 1])."""
+        for r in range(angles.size):
+            dx = np.cos(angles[r])
+            dy = np.sin(angles[r])
+            best = max_range
+            for s in range(px.size):
+                denom = dx * ey[s] - dy * ex[s]
+                if abs(denom) < 1e-12:
+                    continue
+                qx = px[s] - ox[r]
+                qy = py[s] - oy[r]
+                t = (qx * ey[s] - qy * ex[s]) / denom
+                u = (qx * dy - qy * dx) / denom
+                if t > 0 and 0 <= u <= 1 and t < best:
+                    best = t
+            out[r] = best
+
+    return kernel
+
+
+_segment_cast = _make_kernel()

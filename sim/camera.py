@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
 from ..hal.camera_model import pixel_rays
 from ..hal.profiles import CameraSpec
 from ..maps.model import BLOCK_SIZE_M
+from .render_kernels import base_pass, finish_pass
 from .world import SimWorld
 
 COLOURS_RGB = {
@@ -30,7 +30,6 @@ WALL_RGB = np.array((208, 206, 200), np.float32)
 FLOOR_RGB = np.array((96, 90, 84), np.float32)
 BACKGROUND_RGB = np.array((45, 45, 50), np.float32)
 _PALETTE = np.stack([BACKGROUND_RGB, FLOOR_RGB, WALL_RGB]).astype(np.float32)
-_CHANNEL_LUTS = [np.pad(_PALETTE[:, c], (0, 253)).astype(np.float32).reshape(256, 1) for c in range(3)]
 FIDUCIAL_BOTTOM_Z = 0.24  # centre height of the lower ball
 MAX_OBJECT_RANGE = 5.0
 
@@ -47,10 +46,10 @@ class CameraRenderer:
         self.fan = np.linspace(lo, hi, max(48, spec.width // 2 + 1)).astype(np.float32)  # one ray per 2 columns
         # the fan is fixed in the robot frame, so each pixel's place between two fan rays is too
         pos = (self.bearing - lo) / (hi - lo) * (len(self.fan) - 1)
-        self._fan_map = pos.astype(np.float32)  # for cv2.remap: where each pixel reads the fan
-        self._fan_rows = np.zeros_like(self._fan_map)
+        self._fan_map = np.ascontiguousarray(pos, np.float32)  # where each pixel reads the fan
         with np.errstate(divide="ignore"):
             self.s_floor = np.where(self.dz < -1e-6, spec.z / np.maximum(-self.dz, 1e-9), np.inf).astype(np.float32)
+        self.hnorm = np.ascontiguousarray(self.hnorm, np.float32)
         # Noise is drawn once into banks four frames long; each frame reads them at a random offset,
         # which costs a slice instead of tens of thousands of fresh normal samples per frame.
         n = spec.width * spec.height
@@ -69,37 +68,47 @@ class CameraRenderer:
         w = self.world
         spec = self.spec
         cx, cy, cz, th = self.camera_origin()
-        wall_h = w.arena.wall_height
         fan_angles = self.fan + np.float32(th)
         fan_d = w.segments.cast(cx, cy, fan_angles, 8.0)
         fan_shade = self._wall_shade(cx, cy, fan_angles, fan_d)
-        fan = np.stack([fan_d, fan_shade], axis=1).astype(np.float32).reshape(1, -1, 2)
-        both = cv2.remap(fan, self._fan_map, self._fan_rows, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        d_h, wall_shade = both[..., 0], both[..., 1]
-        s_wall = d_h / self.hnorm
-        z_wall = cz + s_wall * self.dz
-        wall = (s_wall < self.s_floor) & (z_wall <= wall_h)
-        floor = ~wall & np.isfinite(self.s_floor)
-        depth = np.where(wall, s_wall, np.where(floor, self.s_floor, np.inf)).astype(np.float32)
-        label = floor.astype(np.uint8) + 2 * wall.astype(np.uint8)  # 0 background, 1 floor, 2 wall
-        rgb = cv2.merge([cv2.LUT(label, lut) for lut in _CHANNEL_LUTS])
-        light = np.where(wall, wall_shade, np.float32(1.0))  # objects drawn next set their pixels to 1
+        rgb = np.empty((*self.dx.shape, 3), np.float32)
+        depth = np.empty(self.dx.shape, np.float32)
+        base_pass(
+            fan_d.astype(np.float32),
+            fan_shade,
+            self._fan_map,
+            self.hnorm,
+            self.dz,
+            self.s_floor,
+            np.float32(cz),
+            np.float32(w.arena.wall_height),
+            _PALETTE,
+            rgb,
+            depth,
+        )
         # world-frame horizontal ray directions
         c, s = np.float32(math.cos(th)), np.float32(math.sin(th))
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
-        self._draw_objects(rgb, depth, light, cx, cy, cz, th, wx, wy)
-        gain = 1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting)
-        attenuation = 1.0 / (1.0 + 0.06 * np.minimum(depth, 6.0))
-        rgb *= (light * np.float32(gain) * attenuation)[..., None]
-        n = depth.size
-        k = int(w.rng.integers(0, 3 * n))
-        rgb += self._rgb_noise[3 * k : 3 * (k + n)].reshape(rgb.shape)
-        image = cv2.convertScaleAbs(rgb)  # saturating float to uint8 (noise below 0 folds back: harmless)
-        finite = np.where(np.isfinite(depth), depth, np.float32(0.0))
-        noisy = finite + self._depth_noise[k : k + n].reshape(depth.shape) * spec.depth_noise * finite * finite
-        valid = np.isfinite(depth) & (noisy >= spec.depth_min) & (noisy <= spec.depth_max)
-        return image, np.where(valid, noisy, np.nan).astype(np.float32)
+        self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
+        gain = np.float32(1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting))
+        offset = int(w.rng.integers(0, 3 * depth.size))
+        image = np.empty(rgb.shape, np.uint8)
+        out_depth = np.empty(depth.shape, np.float32)
+        finish_pass(
+            rgb,
+            depth,
+            gain,
+            self._rgb_noise,
+            self._depth_noise,
+            offset,
+            np.float32(spec.depth_noise),
+            np.float32(spec.depth_min),
+            np.float32(spec.depth_max),
+            image,
+            out_depth,
+        )
+        return image, out_depth
 
     def _wall_shade(self, cx: float, cy: float, angles: np.ndarray, dist: np.ndarray) -> np.ndarray:
         """Lambert-like shading of the wall each fan ray meets, from the distance field's gradient
@@ -136,7 +145,7 @@ class CameraRenderer:
             yield f.x, f.y, 0.0, f.bottom_radius, z0 - f.bottom_radius, z0 + f.bottom_radius, "ball", f.bottom_colour
             yield f.x, f.y, 0.0, f.top_radius, z1 - f.top_radius, z1 + f.top_radius, "ball", f.top_colour
 
-    def _draw_objects(self, rgb, depth, light, cx, cy, cz, th, wx, wy) -> None:
+    def _draw_objects(self, rgb, depth, cx, cy, cz, th, wx, wy) -> None:
         half_fov = self.spec.hfov / 2 + 0.35
         objects = []
         for obj in self._objects():  # a cheap cut first: in range, and roughly within the field of view
@@ -157,11 +166,11 @@ class CameraRenderer:
                 continue
             x, y, ang, half, bottom, top, kind, colour = objects[k]
             if kind == "box":
-                self._box(rgb, depth, light, windows[k], x - cx, y - cy, ang, half, top, cz, colour, wx, wy)
+                self._box(rgb, depth, windows[k], x - cx, y - cy, ang, half, top, cz, colour, wx, wy)
             else:
-                self._ball(rgb, depth, light, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
+                self._ball(rgb, depth, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
 
-    def _box(self, rgb, depth, light, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
+    def _box(self, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
         rs, cs = window
         ca, sa = math.cos(ang), math.sin(ang)
         ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y  # ray origin in the box's frame
@@ -184,9 +193,8 @@ class CameraRenderer:
         sub_rgb = rgb[rs, cs]
         sub_rgb[hit] = np.asarray(COLOURS_RGB[colour], np.float32) * shade[:, None]
         sub_depth[hit] = t_in[hit]
-        light[rs, cs][hit] = 1.0
 
-    def _ball(self, rgb, depth, light, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
+    def _ball(self, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
         rs, cs = window
         dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
         ox, oy, oz = -ox_, -oy_, -oz_  # the camera relative to the ball's centre
@@ -202,7 +210,6 @@ class CameraRenderer:
             return
         rgb[rs, cs][hit] = COLOURS_RGB[colour]
         sub_depth[hit] = t[hit]
-        light[rs, cs][hit] = 1.0
 
     def _windows(self, arr: np.ndarray, cx: float, cy: float, cz: float, th: float) -> list:
         """For every object, the image rows and columns it can cover (None when out of view)."""

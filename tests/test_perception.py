@@ -10,7 +10,7 @@ import pytest
 
 from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
 from shelterbot.behaviours.mapping import RobotMap, fit_segments
-from shelterbot.behaviours.sensing import fiducial_beams, sonar_beams
+from shelterbot.behaviours.sensing import observation_beams
 from shelterbot.behaviours.vision import detect_blocks, extract_fiducials, wall_distances
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
@@ -78,11 +78,7 @@ def test_the_documents_sensor_model_ranks_the_true_pose_above_displaced_ones():
     arena, _ = load_map()
     hal = make_sim_hal(arena, RSS, 0)
     hal.world.set_pose(2.9, 0.7, 2.0)
-    frame = hal.devices["camera"].read()
-    beams = sonar_beams(hal.devices["sonars"].read(), RSS).concat(
-        sonar_beams(hal.devices["sonars"].read(), RSS),
-        fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec),
-    )
+    beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
     pf = ParticleFilter(
         OccupancyGrid.from_map(arena, include_hidden=False),
         LocalizationParams(model="document"),
@@ -139,9 +135,7 @@ def test_the_filter_recovers_after_a_kidnap_once_reset():
         enc = hal.devices["encoders"].read()
         pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
         last = enc
-        frame = hal.devices["camera"].read()
-        beams = sonar_beams(hal.devices["sonars"].read(), RSS)
-        beams = beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
+        beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
         pf.update(beams, hal.clock.now())
         pose, _ = pf.estimate()
         x, y, _ = world.pose
