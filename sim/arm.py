@@ -52,6 +52,7 @@ class SimArm:
 
         self._goal = (self.phi0, self.phi1)
         self.moving = False
+        self._tip = tip_position(arm, self.phi0, self.phi1)
 
     def command(self, shoulder_us: float, elbow_us: float, gripper_us: float) -> None:
         self.target = [float(shoulder_us), float(elbow_us), float(gripper_us)]
@@ -72,6 +73,7 @@ class SimArm:
         self.phi1 += _clamp(d1, rate)
         self.gripper_us += _clamp(dg, self.gripper_rate_us * dt)
         self.moving = abs(d0) > rate or abs(d1) > rate or abs(dg) > self.gripper_rate_us * dt
+        self._tip = tip_position(self.spec, self.phi0, self.phi1)
 
     @property
     def pulses(self) -> tuple[float, float, float]:
@@ -88,4 +90,5 @@ class SimArm:
         return (self.gripper_us - mid) * (self.spec.gripper_closed_us - mid) > 0
 
     def tip(self) -> tuple[float, float]:
-        return tip_position(self.spec, self.phi0, self.phi1)
+        """The gripper tip (x forward, z up) in the robot frame, as of the last step."""
+        return self._tip

@@ -249,8 +249,11 @@ class SimWorld:
         self._encoders(dt)
         if self.arm is not None:
             self.arm.step(dt)
-            if self.arm.moving or self.held is None:
+            # the gripper only matters while the arm moves or its tip is down among the blocks
+            if self.arm.moving or (self.held is None and self.arm.tip()[1] <= BLOCK_SIZE_M + 0.015):
                 self._gripper()
+            elif self.held is None:
+                self.gripper_switch = False
         if self.profile.channel is not None:
             self._channel_capture()
         if self.stacks:
