@@ -1,0 +1,496 @@
+"""Motion planning skills: the robot's configuration space, RRT through OMPL with a BFS grid
+fallback (the design document's Lab 6 planner), exploration goals and the construction site.
+
+Plans are made in the robot's own map (the prior map plus walls it mapped), never the simulator's
+truth. Both planners return waypoints (x, y, theta).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numba
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..maps.grid import OccupancyGrid
+
+Pose = tuple[float, float, float]
+
+
+class CSpace:
+    """Validity of a pose (x, y, theta) for the square footprint, on the robot's occupancy grid.
+
+    The check is of the footprint itself, not a disc: points every cell along the square's edges
+    (grown by `margin`) are looked up in the grid. The distance transform answers most queries at
+    once: a centre farther from every wall than the circumscribed radius is free whatever the
+    heading, one nearer than the inscribed radius is blocked."""
+
+    def __init__(self, grid: OccupancyGrid, side: float, margin: float = 0.03):
+        self.grid = grid
+        self.half = side / 2 + margin
+        self.inner = self.half
+        self.outer = self.half * math.sqrt(2)
+        n = max(2, math.ceil(2 * self.half / (grid.resolution * 0.75)))
+        t = np.linspace(-self.half, self.half, n)
+        edge = np.concatenate(
+            [
+                np.column_stack([t, np.full(n, self.half)]),
+                np.column_stack([t, np.full(n, -self.half)]),
+                np.column_stack([np.full(n, self.half), t]),
+                np.column_stack([np.full(n, -self.half), t]),
+            ]
+        )
+        self.outline = edge  # footprint outline in the robot frame
+        self._ox, self._oy = np.ascontiguousarray(edge[:, 0]), np.ascontiguousarray(edge[:, 1])
+
+    def valid(self, x: float, y: float, theta: float) -> bool:
+        """One pose (compiled: OMPL calls this thousands of times per plan)."""
+        g = self.grid
+        return _valid_pose(
+            g.distance,
+            g.occupied,
+            g.x0,
+            g.y0,
+            1.0 / g.resolution,
+            self._ox,
+            self._oy,
+            self.inner,
+            self.outer,
+            x,
+            y,
+            theta,
+        )
+
+    def valid_many(self, poses: np.ndarray) -> np.ndarray:
+        poses = np.atleast_2d(poses)
+        clearance = self.grid.clearance(poses[:, 0], poses[:, 1])
+        out = clearance >= self.outer
+        maybe = np.nonzero((clearance >= self.inner) & ~out)[0]
+        if maybe.size:
+            p = poses[maybe]
+            c, s = np.cos(p[:, 2:3]), np.sin(p[:, 2:3])
+            px = p[:, 0:1] + c * self.outline[:, 0] - s * self.outline[:, 1]
+            py = p[:, 1:2] + s * self.outline[:, 0] + c * self.outline[:, 1]
+            i, j = self.grid.to_cell(px, py)
+            out[maybe] = ~self.grid.occupied[i, j].any(axis=1)
+        return out
+
+    def motion_valid(self, a: Pose, b: Pose, step: float = 0.02) -> bool:
+        """Every pose along the straight motion from a to b, heading interpolated, every `step` metres."""
+        n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step) + 1)
+        t = np.linspace(0, 1, n)[:, None]
+        dth = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+        poses = np.hstack([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * dth])
+        return bool(self.valid_many(poses).all())
+
+    def turn_valid(self, x: float, y: float, start: float, end: float, step: float = 0.05) -> bool:
+        """Turning on the spot from one heading to another (the shorter way), every `step` radians."""
+        d = math.atan2(math.sin(end - start), math.cos(end - start))
+        n = max(2, math.ceil(abs(d) / step) + 1)
+        angles = start + np.linspace(0, d, n)
+        return bool(self.valid_many(np.column_stack([np.full(n, x), np.full(n, y), angles])).all())
+
+    def path_valid(self, path: list[Pose]) -> bool:
+        """The path as the robot drives it: at each waypoint turn on the spot to face the next one,
+        then drive straight to it."""
+        heading = path[0][2]
+        for a, b in itertools.pairwise(path):
+            course = math.atan2(b[1] - a[1], b[0] - a[0])
+            if not self.turn_valid(a[0], a[1], heading, course):
+                return False
+            if not self.motion_valid((a[0], a[1], course), (b[0], b[1], course)):
+                return False
+            heading = course
+        return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # pragma: no cover - compiled
+    rows, cols = dist.shape
+    j = min(max(int((x - x0) * inv), 0), cols - 1)
+    i = min(max(int((y - y0) * inv), 0), rows - 1)
+    clearance = dist[i, j]
+    if clearance >= outer:
+        return True
+    if clearance < inner:
+        return False
+    c, s = math.cos(theta), math.sin(theta)
+    for k in range(ox.size):
+        px = x + c * ox[k] - s * oy[k]
+        py = y + s * ox[k] + c * oy[k]
+        jj = min(max(int((px - x0) * inv), 0), cols - 1)
+        ii = min(max(int((py - y0) * inv), 0), rows - 1)
+        if occ[ii, jj]:
+            return False
+    return True
+
+
+class PlannerConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    algorithm: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = "rrt"
+    time_budget_s: float = Field(0.5, gt=0, description="OMPL's time to solve")
+    goal_tolerance_m: float = Field(0.05, gt=0)
+    check_step_m: float = Field(0.025, gt=0, description="OMPL's motion checking step; under the C-space margin")
+    simplify: bool = True
+    bfs_resolution_m: float = Field(0.02, gt=0)
+    fallback_bfs: bool = Field(True, description="use BFS when RRT fails, times out or OMPL is missing")
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    path: list[Pose] | None
+    planner: str
+    seconds: float
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.path is not None
+
+    @property
+    def length(self) -> float:
+        if not self.path:
+            return math.inf
+        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(self.path, self.path[1:], strict=False))
+
+
+def _headings(points: list[tuple[float, float]], start_theta: float, goal_theta: float | None) -> list[Pose]:
+    """Waypoints facing the direction of travel (the robot turns on the spot at each one)."""
+    out = [(points[0][0], points[0][1], start_theta)]
+    for a, b in itertools.pairwise(points):
+        out.append((b[0], b[1], math.atan2(b[1] - a[1], b[0] - a[0])))
+    if goal_theta is not None:
+        out[-1] = (out[-1][0], out[-1][1], goal_theta)
+    return out
+
+
+def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
+    """RRT (or RRTConnect, RRT*) in SE(2) through OMPL's Python bindings; the returned path is
+    checked densely here as well, since OMPL checks motions only at discrete steps."""
+    import time
+
+    t0 = time.perf_counter()
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError:
+        return PlanResult(None, config.algorithm, 0.0, "OMPL is not installed")
+    ou.setLogLevel(ou.LOG_WARN)
+    _seed_ompl(ou, seed)
+    g = cspace.grid
+    space = ob.SE2StateSpace()
+    bounds = ob.RealVectorBounds(2)
+    rows, cols = g.shape
+    bounds.setLow(0, g.x0)
+    bounds.setHigh(0, g.x0 + cols * g.resolution)
+    bounds.setLow(1, g.y0)
+    bounds.setHigh(1, g.y0 + rows * g.resolution)
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(lambda s: cspace.valid(s.getX(), s.getY(), s.getYaw()))
+    start_state, goal_state = space.allocState(), space.allocState()
+    for state, pose in ((start_state, start), (goal_state, goal)):
+        state.setX(pose[0])
+        state.setY(pose[1])
+        state.setYaw(pose[2])
+    setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(config.check_step_m / max(space.getMaximumExtent(), 1e-9))
+    planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
+    setup.setPlanner(planner)
+    solved = setup.solve(config.time_budget_s)
+    if not solved or not setup.haveExactSolutionPath():
+        return PlanResult(None, config.algorithm, time.perf_counter() - t0, "no path within the time budget")
+    if config.simplify:
+        setup.simplifySolution()
+    p = setup.getSolutionPath()
+    points = [(p.getState(i).getX(), p.getState(i).getY()) for i in range(p.getStateCount())]
+    path = _headings(points, start[2], None)
+    if not cspace.path_valid(path):  # the turn-then-drive path the robot follows, checked densely
+        path = _repair(cspace, path)
+        if path is None:
+            return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the path failed the dense check")
+    return PlanResult(path, config.algorithm, time.perf_counter() - t0)
+
+
+_OMPL_SEEDED = False
+
+
+def _seed_ompl(ou, seed: int) -> None:
+    """OMPL's random numbers are one process-wide stream that can be seeded once, before first use:
+    the first plan of a process seeds it, so a run is repeatable when its plans come in the same order."""
+    global _OMPL_SEEDED
+    if not _OMPL_SEEDED:
+        ou.RNG.setSeed(int(seed) + 1)
+        _OMPL_SEEDED = True
+
+
+def _repair(cspace: CSpace, path: list[Pose]) -> list[Pose] | None:
+    """Split segments that fail the dense check at their midpoint, a few times over."""
+    for _ in range(4):
+        out = [path[0]]
+        changed = False
+        for a, b in itertools.pairwise(path):
+            if cspace.motion_valid(a, b):
+                out.append(b)
+                continue
+            mid = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+            if not cspace.valid(mid[0], mid[1], math.atan2(b[1] - a[1], b[0] - a[0])):
+                return None
+            out.extend([(mid[0], mid[1], math.atan2(mid[1] - a[1], mid[0] - a[0])), b])
+            changed = True
+        path = _headings([(x, y) for x, y, _ in out], path[0][2], None)
+        if not changed or cspace.path_valid(path):
+            return path if cspace.path_valid(path) else None
+    return None
+
+
+@numba.njit(cache=True, nogil=True)
+def _bfs(valid, start_cell, start_dir, goal_cell, parent):  # pragma: no cover - compiled
+    """BFS over states (cell, heading): drive one cell on along the heading, or turn 45 degrees on the
+    spot. valid[k, i, j]: the footprint fits at heading k * 11.25 degrees (mod 90) in cell (i, j)."""
+    _, rows, cols = valid.shape
+    n = rows * cols * 8
+    queue = np.empty(n, np.int64)
+    head, tail = 0, 0
+    parent[:] = -2
+    s0 = start_cell * 8 + start_dir
+    parent[s0] = -1
+    queue[tail] = s0
+    tail += 1
+    di = (0, 1, 1, 1, 0, -1, -1, -1)  # the 8 headings: E NE N NW W SW S SE
+    dj = (1, 1, 0, -1, -1, -1, 0, 1)
+    while head < tail:
+        state = queue[head]
+        head += 1
+        cell, d = state // 8, state % 8
+        if cell == goal_cell:
+            return state
+        ci, cj = cell // cols, cell % cols
+        # drive on
+        ni, nj = ci + di[d], cj + dj[d]
+        if 0 <= ni < rows and 0 <= nj < cols and valid[(4 * d) % 8, ni, nj]:
+            nxt = (ni * cols + nj) * 8 + d
+            if parent[nxt] == -2:
+                parent[nxt] = state
+                queue[tail] = nxt
+                tail += 1
+        # turn 45 degrees either way, sweeping through the heading half-way
+        for turn in (1, 7):
+            nd = (d + turn) % 8
+            step = 1 if turn == 1 else -1
+            swept = True
+            for m in range(1, 5):  # the headings passed through, every 11.25 degrees
+                if not valid[(4 * d + step * m) % 8, ci, cj]:
+                    swept = False
+            if swept:
+                nxt = cell * 8 + nd
+                if parent[nxt] == -2:
+                    parent[nxt] = state
+                    queue[tail] = nxt
+                    tail += 1
+    return -1
+
+
+@numba.njit(cache=True, nogil=True)
+def _validity_grid(dist, occ, x0, y0, inv, ox, oy, inner, outer, gx0, gy0, r, rows, cols, theta):  # pragma: no cover
+    out = np.zeros((rows, cols), np.bool_)
+    for i in range(rows):
+        for j in range(cols):
+            out[i, j] = _valid_pose(
+                dist, occ, x0, y0, inv, ox, oy, inner, outer, gx0 + (j + 0.5) * r, gy0 + (i + 0.5) * r, theta
+            )
+    return out
+
+
+def free_cells(cspace: CSpace, resolution: float, theta: float = 0.0) -> tuple[np.ndarray, float, float]:
+    """Grid cells (at `resolution`) where the footprint fits at heading `theta` (the square looks the
+    same every quarter turn, so 0 covers straight moves and pi/4 diagonal ones)."""
+    g = cspace.grid
+    rows, cols = g.shape
+    nx, ny = int(cols * g.resolution / resolution), int(rows * g.resolution / resolution)
+    free = _validity_grid(
+        g.distance,
+        g.occupied,
+        g.x0,
+        g.y0,
+        1.0 / g.resolution,
+        cspace._ox,
+        cspace._oy,
+        cspace.inner,
+        cspace.outer,
+        g.x0,
+        g.y0,
+        resolution,
+        ny,
+        nx,
+        theta,
+    )
+    return free, g.x0, g.y0
+
+
+def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> PlanResult:
+    """Breadth-first search over (cell, heading) states of a 2 cm grid: drive one cell on, or turn
+    45 degrees on the spot where the footprint fits through the turn; then line-of-sight shortcuts
+    checked with the footprint (kept only when the turns they need are possible too)."""
+    import time
+
+    t0 = time.perf_counter()
+    r = config.bfs_resolution_m
+    grids = [free_cells(cspace, r, k * math.pi / 16)[0] for k in range(8)]  # every 11.25 degrees up to 90
+    _, x0, y0 = free_cells(cspace, r, 0.0)
+    valid = np.stack(grids)
+    rows, cols = valid.shape[1:]
+
+    def cell(p):
+        return int(np.clip((p[1] - y0) / r, 0, rows - 1)), int(np.clip((p[0] - x0) / r, 0, cols - 1))
+
+    (si, sj), (gi, gj) = cell(start), cell(goal)
+    valid[:, si, sj] = True  # the start and goal poses were checked by the caller
+    valid[:, gi, gj] = True
+    start_dir = round((start[2] % (2 * math.pi)) / (math.pi / 4)) % 8
+    parent = np.empty(rows * cols * 8, np.int64)
+    end = _bfs(valid, si * cols + sj, start_dir, gi * cols + gj, parent)
+    if end < 0:
+        return PlanResult(None, "bfs", time.perf_counter() - t0, "the goal is not reachable on the grid")
+    cells = []
+    state = end
+    while state != -1:
+        c = state // 8
+        if not cells or cells[-1] != c:
+            cells.append(c)
+        state = parent[state]
+    cells.reverse()
+    points = [(x0 + (c % cols + 0.5) * r, y0 + (c // cols + 0.5) * r) for c in cells]
+    points[0], points[-1] = (start[0], start[1]), (goal[0], goal[1])
+    raw = _headings(points, start[2], None)
+    path = _shortcut(cspace, points, start[2])
+    if not cspace.path_valid(path):
+        if not cspace.path_valid(raw):
+            return PlanResult(None, "bfs", time.perf_counter() - t0, "the grid path fails the footprint check")
+        path = raw  # the shortcuts cut a corner the turns cannot: keep the grid path
+    return PlanResult(path, "bfs", time.perf_counter() - t0)
+
+
+def _shortcut(cspace: CSpace, points: list[tuple[float, float]], start_theta: float) -> list[Pose]:
+    """Greedy line-of-sight simplification: from each kept point, jump to the farthest visible one."""
+    kept = [points[0]]
+    i = 0
+    facing = start_theta
+    while i < len(points) - 1:
+        j = len(points) - 1
+        while j > i + 1:
+            a, b = points[i], points[j]
+            heading = math.atan2(b[1] - a[1], b[0] - a[0])
+            if cspace.turn_valid(a[0], a[1], facing, heading) and cspace.motion_valid(
+                (a[0], a[1], heading), (b[0], b[1], heading)
+            ):
+                break
+            j -= 1
+        facing = math.atan2(points[j][1] - points[i][1], points[j][0] - points[i][0])
+        kept.append(points[j])
+        i = j
+    return _headings(kept, start_theta, None)
+
+
+def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
+    """Plan with the configured algorithm; fall back to BFS when RRT fails, times out or OMPL is missing."""
+    if not cspace.valid(*start):
+        return PlanResult(None, config.algorithm, 0.0, "the start pose collides")
+    if not cspace.valid(goal[0], goal[1], goal[2]) and not any(
+        cspace.valid(goal[0], goal[1], a) for a in np.linspace(-math.pi, math.pi, 16, endpoint=False)
+    ):
+        return PlanResult(None, config.algorithm, 0.0, "the goal collides at every heading")
+    if config.algorithm == "bfs":
+        return plan_bfs(cspace, start, goal, config)
+    result = plan_rrt(cspace, start, goal, config, seed)
+    if result.ok or not config.fallback_bfs:
+        return result
+    fallback = plan_bfs(cspace, start, goal, config)
+    why = f"{config.algorithm}: {result.reason}" + (f"; bfs: {fallback.reason}" if fallback.reason else "")
+    return PlanResult(fallback.path, "bfs", result.seconds + fallback.seconds, why)
+
+
+def exploration_goal(
+    cspace: CSpace,
+    previous: list[tuple[float, float]],
+    here: tuple[float, float],
+    rng: np.random.Generator,
+    samples: int = 300,
+) -> Pose | None:
+    """A free pose sufficiently far from every earlier goal: of random free samples, the one whose
+    nearest earlier goal (or the robot, when there is none) is farthest away.
+
+    The design document writes "minimizing the sum of ||G - P||", which would pull goals together;
+    the sentence before asks for a goal "sufficiently far from the set of previous goal points".
+    This implements that spreading reading (see docs/planning.md)."""
+    g = cspace.grid
+    rows, cols = g.shape
+    xs = rng.uniform(g.x0, g.x0 + cols * g.resolution, samples)
+    ys = rng.uniform(g.y0, g.y0 + rows * g.resolution, samples)
+    th = rng.uniform(-math.pi, math.pi, samples)
+    poses = np.column_stack([xs, ys, th])
+    poses = poses[cspace.valid_many(poses)]
+    if not len(poses):
+        return None
+    anchors = np.array(previous or [here])
+    nearest = np.min(np.hypot(poses[:, 0:1] - anchors[:, 0], poses[:, 1:2] - anchors[:, 1]), axis=1)
+    best = poses[int(np.argmax(nearest))]
+    return float(best[0]), float(best[1]), float(best[2])
+
+
+def construction_site(cspace: CSpace, map_sites: list[tuple[float, float]]) -> tuple[float, float]:
+    """The map's construction site, or else the free point with the most free space around it."""
+    if map_sites:
+        return map_sites[0]
+    g = cspace.grid
+    i, j = np.unravel_index(int(np.argmax(g.distance)), g.distance.shape)
+    x, y = g.cell_centre(i, j)
+    return float(x), float(y)
+
+
+@numba.njit(cache=True, nogil=True)
+def _dijkstra(free, si, sj, gi, gj, resolution):  # pragma: no cover - compiled
+    rows, cols = free.shape
+    best = np.full(rows * cols, np.inf)
+    best[si * cols + sj] = 0.0
+    heap = [(0.0, si * cols + sj)]
+    di = (-1, 1, 0, 0, -1, -1, 1, 1)
+    dj = (0, 0, -1, 1, -1, 1, -1, 1)
+    dc = (1.0, 1.0, 1.0, 1.0, math.sqrt(2.0), math.sqrt(2.0), math.sqrt(2.0), math.sqrt(2.0))
+    target = gi * cols + gj
+    while heap:
+        d, cell = heapq.heappop(heap)
+        if cell == target:
+            return d * resolution
+        if d > best[cell]:
+            continue
+        ci, cj = cell // cols, cell % cols
+        for k in range(8):
+            ni, nj = ci + di[k], cj + dj[k]
+            if 0 <= ni < rows and 0 <= nj < cols and free[ni, nj]:
+                nd = d + dc[k]
+                if nd < best[ni * cols + nj]:
+                    best[ni * cols + nj] = nd
+                    heapq.heappush(heap, (nd, ni * cols + nj))
+    return np.inf
+
+
+def grid_optimal_length(cspace: CSpace, start: Pose, goal: Pose, resolution: float = 0.02) -> float:
+    """The shortest 8-connected path over the same free grid BFS searches: the yardstick for path lengths."""
+    free, x0, y0 = free_cells(cspace, resolution)
+    rows, cols = free.shape
+
+    def cell(p):
+        return int(np.clip((p[1] - y0) / resolution, 0, rows - 1)), int(np.clip((p[0] - x0) / resolution, 0, cols - 1))
+
+    (si, sj), (gi, gj) = cell(start), cell(goal)
+    free[si, sj] = free[gi, gj] = True
+    return float(_dijkstra(free, si, sj, gi, gj, resolution))

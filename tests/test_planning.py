@@ -1,0 +1,105 @@
+"""Planning skills: the footprint C-space, RRT (OMPL) and BFS on every legacy maze, exploration goals
+that spread out, and the construction site."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shelterbot.behaviours.planning import (
+    CSpace,
+    PlannerConfig,
+    construction_site,
+    exploration_goal,
+    free_cells,
+    grid_optimal_length,
+    plan,
+)
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+from shelterbot.maps.model import ArenaMap, Bounds, Pose, Site
+
+LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
+MAZES = sorted(LEGACY.glob("*")) if LEGACY.exists() else []
+SIDE = 0.378
+
+
+def far_goal(cspace: CSpace, start, rng) -> tuple[float, float, float]:
+    """A goal the robot can reach and turn round at, as far from the start as the map allows (of 300
+    samples): a goal in a corner may admit only one heading, which no planner can promise."""
+    free, x0, y0 = free_cells(cspace, 0.02)
+    cells = np.argwhere(free)
+    best, best_d = None, -1.0
+    for i, j in cells[rng.integers(0, len(cells), 300)]:
+        goal = (x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0)
+        d = math.hypot(goal[0] - start[0], goal[1] - start[1])
+        if d > best_d and cspace.grid.clearance(goal[0], goal[1]) >= cspace.outer:
+            if not math.isfinite(grid_optimal_length(cspace, start, goal)):
+                continue
+            best, best_d = goal, d
+    return best
+
+
+def test_the_footprint_check_is_of_the_square_not_a_disc():
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3))
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE, margin=0.0)
+    # 0.22 m from the wall at x = 0: the square fits facing along the wall, not turned 45 degrees
+    assert cspace.valid(0.22, 1.5, 0.0)
+    assert not cspace.valid(0.22, 1.5, math.pi / 4)
+    assert not cspace.valid(0.15, 1.5, 0.0)
+
+
+@pytest.mark.skipif(not MAZES, reason="no legacy maps beside the repository")
+@pytest.mark.parametrize("path", MAZES, ids=lambda p: p.name)
+@pytest.mark.parametrize("algorithm", ["rrt", "bfs"])
+def test_planners_find_collision_free_paths_on_every_legacy_maze(path, algorithm):
+    arena, _ = load_map(path)
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    start = (arena.start.x, arena.start.y, arena.start.theta)
+    assert cspace.valid(*start)
+    goal = far_goal(cspace, start, np.random.default_rng(0))
+    result = plan(cspace, start, goal, PlannerConfig(algorithm=algorithm, fallback_bfs=False, time_budget_s=1.0))
+    assert result.ok, result.reason
+    assert result.planner == algorithm
+    assert cspace.path_valid(result.path)
+    assert math.hypot(result.path[-1][0] - goal[0], result.path[-1][1] - goal[1]) < 0.06
+    assert result.length <= 1.5 * grid_optimal_length(cspace, start, goal)
+
+
+def test_rrt_falls_back_to_bfs():
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    start = (arena.start.x, arena.start.y, arena.start.theta)
+    goal = (arena.sites[0].x, arena.sites[0].y, 0.0)
+    result = plan(cspace, start, goal, PlannerConfig(algorithm="rrt", time_budget_s=1e-6))
+    assert result.ok and result.planner == "bfs"
+    assert "rrt" in result.reason
+
+
+def test_planning_refuses_goals_inside_walls():
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), obstacles=[[(1, 1), (2, 1), (2, 2), (1, 2)]])
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    result = plan(cspace, (0.4, 0.4, 0.0), (1.5, 1.5, 0.0), PlannerConfig())
+    assert not result.ok and "collides" in result.reason
+
+
+def test_exploration_goals_spread_out():
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    rng = np.random.default_rng(0)
+    goals: list = []
+    for _ in range(6):
+        g = exploration_goal(cspace, goals, (arena.start.x, arena.start.y), rng)
+        assert g is not None and cspace.valid(*g)
+        goals.append((g[0], g[1]))
+    gaps = [min(math.dist(a, b) for b in goals if b is not a) for a in goals]
+    assert min(gaps) > 0.8  # spread over the 4.6 x 3 m arena, not clustered
+
+
+def test_construction_site_is_the_maps_or_the_roomiest_point():
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=2), start=Pose(x=0.5, y=0.5), sites=[Site(x=3, y=1)])
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    assert construction_site(cspace, [(3.0, 1.0)]) == (3.0, 1.0)
+    x, y = construction_site(cspace, [])
+    assert abs(y - 1.0) < 0.05 and 0.9 < x < 3.1  # the middle of the room, as far from the walls as can be
