@@ -188,18 +188,30 @@ class Localize(Leaf):
             self._particles_channel.write(t, {"particles": pf.thinned(100)})
 
 
+class ResetArgs(LeafArgs):
+    around_estimate: bool = arg(False, description="spread around the current estimate instead of the whole map")
+    spread: float = arg(0.3, unit="m", description="with around_estimate: the spread of the particles", gt=0)
+
+
 @register
 class ResetLocalization(Leaf):
-    """The collision state's reset: spread the particles uniformly over free space. Succeeds."""
+    """The collision state's reset: by default the document's, particles spread uniformly over the
+    free space of the map; with around_estimate, spread around the current estimate (a bump rarely
+    means the robot is lost, and this keeps it localized). Succeeds."""
 
     kind = "ResetLocalization"
+    Args = ResetArgs
     capabilities = frozenset({"encoders", "sonars"})
     category = "perception"
 
     def step(self) -> Status:
         pf = self.ctx.services.get("filter")
         if pf is not None:
-            pf.reset_uniform()
+            if self.args.around_estimate:
+                pose, _ = pf.estimate()
+                pf.reset_at(tuple(pose), self.args.spread, self.args.spread)
+            else:
+                pf.reset_uniform()
         return Status.SUCCESS
 
 

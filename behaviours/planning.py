@@ -437,7 +437,8 @@ def exploration_goal(
     ys = rng.uniform(g.y0, g.y0 + rows * g.resolution, samples)
     th = rng.uniform(-math.pi, math.pi, samples)
     poses = np.column_stack([xs, ys, th])
-    poses = poses[cspace.valid_many(poses)]
+    # places the robot can turn round at: a goal is a place to go, not a pose to squeeze into
+    poses = poses[g.clearance(poses[:, 0], poses[:, 1]) >= cspace.outer]
     if not len(poses):
         return None
     anchors = np.array(previous or [here])

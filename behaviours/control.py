@@ -1,0 +1,119 @@
+"""Control skills: PID, path following, collision detection from bumpers or a stall, and the
+collision state's back-up-and-turn. Plain Python; the leaves in `navigation.py` wrap them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Pose = tuple[float, float, float]
+
+
+def wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+@dataclass
+class Pid:
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+    limit: float = math.inf
+    _integral: float = 0.0
+    _last: float | None = None
+
+    def __call__(self, error: float, dt: float) -> float:
+        if dt <= 0:
+            dt = 1e-3
+        self._integral += error * dt
+        derivative = 0.0 if self._last is None else (error - self._last) / dt
+        self._last = error
+        out = self.kp * error + self.ki * self._integral + self.kd * derivative
+        return max(-self.limit, min(self.limit, out))
+
+    def reset(self) -> None:
+        self._integral, self._last = 0.0, None
+
+
+class FollowerParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    max_speed: float = Field(0.3, gt=0, le=0.5, description="m/s")
+    max_turn: float = Field(1.5, gt=0, description="rad/s")
+    waypoint_tolerance: float = Field(0.06, gt=0, description="m: a waypoint counts as reached this close")
+    turn_in_place: float = Field(0.5, gt=0, description="rad: turn on the spot when the heading is off by more")
+    stray_distance: float = Field(0.2, gt=0, description="m off the path counts as strayed (the document's)")
+    obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
+
+
+@dataclass
+class PathFollower:
+    """PID on the heading to the next waypoint and on the distance to it; the document's strayed test
+    (more than 0.2 m from the path) says when to replan."""
+
+    path: list[Pose]
+    params: FollowerParams
+    heading: Pid
+    distance: Pid
+    index: int = 1
+    deviations: list[float] = field(default_factory=list)
+
+    def off_path(self, pose: Pose) -> float:
+        """Distance from the pose to the path segment being driven."""
+        a, b = self.path[self.index - 1], self.path[min(self.index, len(self.path) - 1)]
+        ax, ay, bx, by = a[0], a[1], b[0], b[1]
+        dx, dy = bx - ax, by - ay
+        length2 = dx * dx + dy * dy
+        t = 0.0 if length2 < 1e-12 else max(0.0, min(1.0, ((pose[0] - ax) * dx + (pose[1] - ay) * dy) / length2))
+        return math.hypot(pose[0] - (ax + t * dx), pose[1] - (ay + t * dy))
+
+    def command(self, pose: Pose, dt: float, front_clearance: float = math.inf) -> tuple[float, float, str]:
+        """(forward m/s, turn rad/s, state): state is running, done, strayed or blocked."""
+        p = self.params
+        while self.index < len(self.path):
+            wx, wy, _ = self.path[self.index]
+            if math.hypot(wx - pose[0], wy - pose[1]) > p.waypoint_tolerance:
+                break
+            self.index += 1
+            self.heading.reset()
+        if self.index >= len(self.path):
+            return 0.0, 0.0, "done"
+        off = self.off_path(pose)
+        self.deviations.append(off)
+        if off > p.stray_distance:
+            return 0.0, 0.0, "strayed"
+        wx, wy, _ = self.path[self.index]
+        dist = math.hypot(wx - pose[0], wy - pose[1])
+        error = wrap(math.atan2(wy - pose[1], wx - pose[0]) - pose[2])
+        turn = max(-p.max_turn, min(p.max_turn, self.heading(error, dt)))
+        if abs(error) > p.turn_in_place:
+            return 0.0, turn, "running"
+        forward = min(p.max_speed, self.distance(dist, dt)) * math.cos(error)
+        if front_clearance < p.obstacle_stop and forward > 0:
+            return 0.0, 0.0, "blocked"
+        return forward, turn, "running"
+
+
+def wheel_speeds(forward: float, turn: float, wheel_base: float, wheel_radius: float) -> tuple[float, float]:
+    """Wheel speeds (rad/s) for a forward and a turning speed of the base."""
+    return (forward - turn * wheel_base / 2) / wheel_radius, (forward + turn * wheel_base / 2) / wheel_radius
+
+
+@dataclass
+class StallDetector:
+    """The document's test for a robot pinned against something: the wheels are driven but the
+    encoders show no motion for a while."""
+
+    min_command: float = 0.05  # m/s commanded
+    max_motion: float = 0.01  # m/s measured
+    after_s: float = 0.6
+    _since: float | None = None
+
+    def update(self, t: float, commanded: float, measured: float) -> bool:
+        if abs(commanded) > self.min_command and abs(measured) < self.max_motion:
+            self._since = t if self._since is None else self._since
+            return t - self._since >= self.after_s
+        self._since = None
+        return False

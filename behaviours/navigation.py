@@ -1,0 +1,245 @@
+"""Navigation leaves: exploration goals, the construction site, planning, path following, collision
+detection and recovery. Thin wrappers over `planning` and `control`."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
+from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
+from .perception import robot_map, robot_profile
+from .planning import CSpace, PlannerConfig, construction_site, exploration_goal, plan
+from .sensing import wheel_travel
+
+
+def cspace(ctx: RunContext) -> CSpace:
+    """The C-space of the robot's own map (rebuilt when mapping has grown it)."""
+    rmap = robot_map(ctx)
+    cached = ctx.services.get("cspace")
+    if cached is None or cached.grid is not rmap.grid:
+        cached = CSpace(rmap.grid, robot_profile(ctx).footprint_side)
+        ctx.services["cspace"] = cached
+    return cached
+
+
+def drive(ctx: RunContext, forward: float, turn: float) -> None:
+    d = robot_profile(ctx).drive
+    ctx.hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
+    ctx.services["commanded_forward"] = forward
+
+
+def stop(ctx: RunContext) -> None:
+    ctx.hal.devices["drive"].stop()
+    ctx.services["commanded_forward"] = 0.0
+
+
+@register
+class ChooseExplorationGoal(Leaf):
+    """Pick the next exploration goal: a free pose far from every earlier goal. Succeeds."""
+
+    kind = "ChooseExplorationGoal"
+    reads = {"pose": "pose"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
+        previous = self.ctx.services.setdefault("exploration_goals", [])
+        goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng)
+        if goal is None:
+            return Status.FAILURE
+        previous.append((goal[0], goal[1]))
+        self.write("goal", list(goal))
+        return Status.SUCCESS
+
+
+@register
+class ChooseSite(Leaf):
+    """Set the goal to the construction site: the map's, or the roomiest free point. Succeeds."""
+
+    kind = "ChooseSite"
+    reads = {"pose": "pose"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        sites = [(s.x, s.y) for s in self.ctx.prior_map.sites]
+        x, y = construction_site(cspace(self.ctx), sites)
+        pose = self.read("pose") or [x, y, 0.0]
+        # arrive facing away from the site's approach: the hopper (at the back) then sits over it
+        self.write("goal", [x, y, math.atan2(y - pose[1], x - pose[0])])
+        return Status.SUCCESS
+
+
+class PlanArgs(LeafArgs):
+    planner: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = arg("rrt", description="the planner")
+    time_budget: float = arg(0.5, unit="s", description="OMPL's time to solve", gt=0)
+    fallback_bfs: bool = arg(True, description="fall back to BFS when RRT fails")
+
+
+@register
+class PlanPath(Leaf):
+    """Plan from the pose to the goal in the robot's map. Succeeds with a path, fails (counting the
+    failure in plan_failures) without one."""
+
+    kind = "PlanPath"
+    Args = PlanArgs
+    reads = {"pose": "pose", "goal": "pose", "plan_failures": "int"}
+    writes = {"path": "path", "planner": "str", "plan_failures": "int"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose, goal = self.read("pose"), self.read("goal")
+        if pose is None or goal is None:
+            return Status.FAILURE
+        config = PlannerConfig(
+            algorithm=self.args.planner, time_budget_s=self.args.time_budget, fallback_bfs=self.args.fallback_bfs
+        )
+        result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=int(self.ctx.rng.integers(1 << 30)))
+        trace = self.ctx.trace
+        if trace is not None:
+            trace.channel("/planning/path", "shelterbot.Path").write(
+                self.ctx.clock.now(),
+                {
+                    "planner": result.planner,
+                    "ok": result.ok,
+                    "reason": result.reason,
+                    "seconds": result.seconds,
+                    "path": [[round(v, 3) for v in p] for p in result.path or []],
+                },
+            )
+        if not result.ok:
+            self.write("plan_failures", self.read("plan_failures") + 1)
+            return Status.FAILURE
+        self.write("path", [[float(v) for v in p] for p in result.path])
+        self.write("planner", result.planner)
+        return Status.SUCCESS
+
+
+class FollowArgs(LeafArgs):
+    max_speed: float = arg(0.3, unit="m/s", description="top forward speed", gt=0, le=0.5)
+    stray_distance: float = arg(0.2, unit="m", description="more than this off the path: strayed", gt=0)
+    tolerance: float = arg(0.06, unit="m", description="a waypoint is reached this close", gt=0)
+
+
+@register
+class FollowPath(Leaf):
+    """Drive the path with PID on heading and distance. Runs; succeeds at its end; fails when the
+    robot strays more than stray_distance from it (strayed = true: replan) or a front sonar sees
+    something in the way (blocked = true)."""
+
+    kind = "FollowPath"
+    Args = FollowArgs
+    reads = {"pose": "pose", "path": "path"}
+    writes = {"strayed": "bool", "blocked": "bool"}
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        gains = robot_profile(self.ctx).pid
+        h, d = gains.get("heading"), gains.get("distance")
+        params = FollowerParams(
+            max_speed=self.args.max_speed,
+            stray_distance=self.args.stray_distance,
+            waypoint_tolerance=self.args.tolerance,
+        )
+        self.follower = PathFollower(
+            [tuple(p) for p in self.read("path")],
+            params,
+            Pid(h.kp, h.ki, h.kd) if h else Pid(2.0, 0, 0.1),
+            Pid(d.kp, d.ki, d.kd) if d else Pid(0.8),
+        )
+        self.last_t = self.ctx.clock.now()
+        self.write("strayed", False)
+        self.write("blocked", False)
+
+    def step(self) -> Status:
+        now = self.ctx.clock.now()
+        pose = self.read("pose")
+        sonars = self.ctx.read("sonars")
+        front = [r for n, r in zip(sonars.names, sonars.ranges, strict=True) if n.startswith("front") and r == r]
+        forward, turn, state = self.follower.command(tuple(pose), now - self.last_t, min(front, default=math.inf))
+        self.last_t = now
+        if state == "running":
+            drive(self.ctx, forward, turn)
+            return Status.RUNNING
+        stop(self.ctx)
+        if state == "done":
+            return Status.SUCCESS
+        self.write("strayed", state == "strayed")
+        self.write("blocked", state == "blocked")
+        return Status.FAILURE
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)
+
+
+@register
+class DetectCollision(Leaf):
+    """Succeed when the robot has hit something: a front bumper, or a stall (driven, but the encoders
+    show no motion); fail otherwise. Writes collision."""
+
+    kind = "DetectCollision"
+    writes = {"collision": "bool"}
+    capabilities = frozenset({"bumpers", "encoders"})
+    category = "control"
+
+    def step(self) -> Status:
+        ctx = self.ctx
+        bump = ctx.read("bumpers")
+        enc = ctx.read("encoders")
+        last = ctx.services.get("collision_encoders")
+        ctx.services["collision_encoders"] = enc
+        stall = ctx.services.setdefault("stall", StallDetector())
+        measured = 0.0
+        if last is not None and enc.t > last.t:
+            dl, dr = wheel_travel(last, enc, robot_profile(ctx))
+            measured = (dl + dr) / 2 / (enc.t - last.t)
+        stalled = stall.update(enc.t, ctx.services.get("commanded_forward", 0.0), measured)
+        hit = bump.any_front or stalled
+        self.write("collision", hit)
+        return Status.SUCCESS if hit else Status.FAILURE
+
+
+class RecoverArgs(LeafArgs):
+    back_up: float = arg(0.2, unit="m", description="how far to back up", gt=0)
+    speed: float = arg(0.15, unit="m/s", description="backing and turning speed", gt=0)
+
+
+@register
+class RecoverFromCollision(Leaf):
+    """The collision state's motion: back up, then turn to a random heading. Runs, then succeeds.
+    (Reset the localization after it with ResetLocalization, as the document does.)"""
+
+    kind = "RecoverFromCollision"
+    Args = RecoverArgs
+    writes = {"collision": "bool"}
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        now = self.ctx.clock.now()
+        self.back_until = now + self.args.back_up / self.args.speed
+        angle = float(self.ctx.rng.uniform(0.6, math.pi))
+        self.turn = 1.2 if self.ctx.rng.random() < 0.5 else -1.2
+        self.turn_until = self.back_until + angle / abs(self.turn)
+
+    def step(self) -> Status:
+        now = self.ctx.clock.now()
+        if now < self.back_until:
+            drive(self.ctx, -self.args.speed, 0.0)
+            return Status.RUNNING
+        if now < self.turn_until:
+            drive(self.ctx, 0.0, self.turn)
+            return Status.RUNNING
+        stop(self.ctx)
+        self.ctx.services.pop("stall", None)
+        self.write("collision", False)
+        return Status.SUCCESS
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)

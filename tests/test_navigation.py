@@ -1,0 +1,112 @@
+"""Navigation in the simulator: path following, replanning after a stray, collision detection and
+recovery, and the exploration mission."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.planning import CSpace, PlannerConfig, plan
+from shelterbot.engine.loader import load_mission
+from shelterbot.engine.runner import Engine
+from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+from shelterbot.maps.model import ArenaMap, Bounds, Pose
+
+RSS = load_profile("rss2015")
+EXAMPLES = Path(__file__).parent.parent / "missions" / "examples"
+
+
+def follow(hal, path, shove_at=None, limit_s=60.0):
+    """Follow `path` on the true pose; returns the follower's final state and the follower."""
+    world = hal.world
+    follower = PathFollower(path, FollowerParams(), Pid(2.0, 0, 0.1), Pid(0.8))
+    d = RSS.drive
+    for tick in range(int(limit_s * 10)):
+        if shove_at is not None and tick == shove_at:
+            x, y, th = world.pose
+            world.set_pose(x - 0.3 * math.sin(th), y + 0.3 * math.cos(th), th)  # pushed 0.3 m sideways
+        forward, turn, state = follower.command(world.pose, 0.1)
+        if state != "running":
+            hal.devices["drive"].stop()
+            return state, follower
+        hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
+        hal.clock.sleep_until((tick + 1) * 0.1)
+    return "timeout", follower
+
+
+def test_path_following_reaches_the_goal_close_to_the_path():
+    arena, _ = load_map()
+    arena = arena.model_copy(update={"blocks": []})
+    hal = make_sim_hal(arena, RSS, 0)
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=True), RSS.footprint_side)
+    start = hal.world.pose
+    goal = (arena.sites[0].x, arena.sites[0].y, 0.0)
+    result = plan(cspace, start, goal, PlannerConfig())
+    assert result.ok
+    state, follower = follow(hal, result.path)
+    assert state == "done"
+    x, y, _ = hal.world.pose
+    assert math.hypot(x - goal[0], y - goal[1]) < 0.08
+    assert np.mean(follower.deviations) < 0.05 and max(follower.deviations) < 0.2  # the document's waypoint test
+
+
+def test_a_strayed_robot_replans_and_still_arrives():
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=0.6, y=1.5))
+    hal = make_sim_hal(arena, RSS, 0)
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=True), RSS.footprint_side)
+    goal = (4.3, 1.5, 0.0)
+    first = plan(cspace, hal.world.pose, goal, PlannerConfig())
+    state, _ = follow(hal, first.path, shove_at=40)
+    assert state == "strayed"
+    second = plan(cspace, hal.world.pose, goal, PlannerConfig())
+    assert second.ok
+    state, _ = follow(hal, second.path)
+    assert state == "done"
+    assert math.hypot(hal.world.pose[0] - goal[0], hal.world.pose[1] - goal[1]) < 0.08
+
+
+def test_collision_recovery_frees_a_robot_driven_into_a_corner(tmp_path):
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=3), start=Pose(x=0.6, y=0.6, theta=-2.36))
+    mission = tmp_path / "corner.yaml"
+    mission.write_text(
+        """
+mission: corner
+round: {duration_s: 30}
+blackboard:
+  collision: {type: bool}
+tree:
+  sequence:
+    children:
+      - parallel:
+          policy: one
+          children:
+            - Drive: {forward: 0.2, seconds: 10}
+            - retry: {attempts: 1000, child: DetectCollision}  # until it hits something
+      - RecoverFromCollision
+"""
+    )
+    hal = make_sim_hal(arena, RSS, 3)
+    engine = Engine(load_mission(mission), hal, None, seed=3, prior_map=arena.prior())
+    result = engine.run()
+    assert result.outcome == "success"
+    x, y, _ = hal.world.pose
+    assert min(x, y) > 0.3  # backed out of the corner it was pinned in
+    bump = hal.devices["bumpers"].read()
+    assert not (bump.front_left or bump.front_right)
+
+
+def test_the_exploration_mission_reaches_its_goals():
+    arena, _ = load_map()
+    arena = arena.model_copy(update={"blocks": []})  # blocks are collected, not avoided: issue 6's mission
+    mission = load_mission(EXAMPLES / "explore.yaml", {"goals": "3"})
+    hal = make_sim_hal(arena, mission.robot, 0)
+    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior(), duration_s=240)
+    result = engine.run()
+    assert result.outcome == "success", result
+    assert engine.board.get("goals_reached") == 3
+    pose = engine.board.get("pose")
+    assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.08
