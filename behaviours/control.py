@@ -46,6 +46,7 @@ class FollowerParams(BaseModel):
     turn_in_place: float = Field(0.5, gt=0, description="rad: turn on the spot when the heading is off by more")
     stray_distance: float = Field(0.2, gt=0, description="m off the path counts as strayed (the document's)")
     obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
+    front_offset: float = Field(0.19, ge=0, description="m from the robot's centre to its front sonars")
 
 
 @dataclass
@@ -91,7 +92,9 @@ class PathFollower:
         if abs(error) > p.turn_in_place:
             return 0.0, turn, "running"
         forward = min(p.max_speed, self.distance(dist, dt)) * math.cos(error)
-        if front_clearance < p.obstacle_stop and forward > 0:
+        # something close ahead, and nearer than the waypoint: the way is blocked (a wall beyond the
+        # waypoint is not in the way)
+        if front_clearance < p.obstacle_stop and front_clearance + p.front_offset < dist and forward > 0:
             return 0.0, 0.0, "blocked"
         return forward, turn, "running"
 

@@ -205,19 +205,28 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     info.setStateValidityCheckingResolution(config.check_step_m / max(space.getMaximumExtent(), 1e-9))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
-    solved = setup.solve(config.time_budget_s)
-    if not solved or not setup.haveExactSolutionPath():
-        return PlanResult(None, config.algorithm, time.perf_counter() - t0, "no path within the time budget")
-    if config.simplify:
-        setup.simplifySolution()
-    p = setup.getSolutionPath()
-    points = [(p.getState(i).getX(), p.getState(i).getY()) for i in range(p.getStateCount())]
-    path = _headings(points, start[2], None)
-    if not cspace.path_valid(path):  # the turn-then-drive path the robot follows, checked densely
+    reason = "no path within the time budget"
+    for _attempt in range(5):  # OMPL checks motions at steps; a path the dense check refuses is solved again
+        remaining = config.time_budget_s - (time.perf_counter() - t0)
+        if remaining <= 0:
+            break
+        setup.clear()
+        solved = setup.solve(remaining)
+        if not solved or not setup.haveExactSolutionPath():
+            reason = "no path within the time budget"
+            break
+        if config.simplify:
+            setup.simplifySolution()
+        p = setup.getSolutionPath()
+        points = [(p.getState(i).getX(), p.getState(i).getY()) for i in range(p.getStateCount())]
+        path = _headings(points, start[2], None)
+        if cspace.path_valid(path):  # the turn-then-drive path the robot follows, checked densely
+            return PlanResult(path, config.algorithm, time.perf_counter() - t0)
         path = _repair(cspace, path)
-        if path is None:
-            return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the path failed the dense check")
-    return PlanResult(path, config.algorithm, time.perf_counter() - t0)
+        if path is not None:
+            return PlanResult(path, config.algorithm, time.perf_counter() - t0)
+        reason = "the path failed the dense check"
+    return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
 
 
 _OMPL_SEEDED = False

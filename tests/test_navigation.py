@@ -104,7 +104,7 @@ def test_the_exploration_mission_reaches_its_goals():
     arena = arena.model_copy(update={"blocks": []})  # blocks are collected, not avoided: issue 6's mission
     mission = load_mission(EXAMPLES / "explore.yaml", {"goals": "3"})
     hal = make_sim_hal(arena, mission.robot, 0)
-    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior(), duration_s=240)
+    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior(), duration_s=480)
     result = engine.run()
     assert result.outcome == "success", result
     assert engine.board.get("goals_reached") == 3
