@@ -2,4 +2,4 @@
 
 Importing this package registers every leaf it defines (see `shelterbot.engine.registry`)."""
 
-from . import drive, navigation, perception  # noqa: F401  (registers their leaves)
+from . import drive, manipulation, navigation, perception  # noqa: F401  (registers their leaves)

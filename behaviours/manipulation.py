@@ -1,0 +1,253 @@
+"""Block collection and shelter construction: visual servoing to a block, the arm's grasp
+sequence, the hopper's flipper and the tower's release. Leaves over the arm skill (`arm.py`), the
+vision skill and the HAL's arm, hopper and drive."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from ..engine.registry import Leaf, LeafArgs, Status, arg, register
+from .arm import reach
+from .control import Pid
+from .navigation import drive, stop
+from .perception import robot_profile
+from .vision import detect_blocks
+
+# Arm poses in the robot frame (x forward, z up): the gripper tip's target
+POSES = {
+    "ready": (0.30, 0.03),  # low in front of the base, jaws open round where a block will come
+    "carry": (0.30, 0.35),  # lifted clear of the floor
+    "stow": (0.05, 0.45),  # folded up out of the camera's way
+}
+SETTLE_US = 25.0  # servo read-back this close to the command counts as arrived
+
+
+class ArmPoseArgs(LeafArgs):
+    pose: Literal["ready", "carry", "stow", "funnel"] = arg("ready", description="where to put the gripper")
+    gripper: Literal["open", "closed", "keep"] = arg("keep", description="the gripper at that pose")
+
+
+@register
+class MoveArm(Leaf):
+    """Move the gripper to a named pose by the document's inverse kinematics and the servo
+    calibration tables; runs until the servos read back the commanded pulses, then succeeds. Fails
+    when the pose is out of reach."""
+
+    kind = "MoveArm"
+    Args = ArmPoseArgs
+    capabilities = frozenset({"arm", "gripper"})
+    category = "manipulation"
+
+    def start(self) -> None:
+        arm = robot_profile(self.ctx).arm
+        x, z = (arm.funnel_x, arm.funnel_z) if self.args.pose == "funnel" else POSES[self.args.pose]
+        self.pulses = reach(arm, x, z)
+        device = self.ctx.hal.devices["arm"]
+        current = device.read().gripper_us
+        self.gripper = {"open": arm.gripper_open_us, "closed": arm.gripper_closed_us, "keep": current}[
+            self.args.gripper
+        ]
+        if self.pulses is not None:
+            device.command(self.pulses.shoulder_us, self.pulses.elbow_us, self.gripper)
+
+    def step(self) -> Status:
+        if self.pulses is None:
+            return Status.FAILURE
+        state = self.ctx.hal.devices["arm"].read()
+        done = (
+            abs(state.shoulder_us - self.pulses.shoulder_us) < SETTLE_US
+            and abs(state.elbow_us - self.pulses.elbow_us) < SETTLE_US
+            and abs(state.gripper_us - self.gripper) < SETTLE_US
+        )
+        return Status.SUCCESS if done else Status.RUNNING
+
+
+class ApproachArgs(LeafArgs):
+    speed: float = arg(0.12, unit="m/s", description="approach speed while the block is in view", gt=0, le=0.3)
+    creep: float = arg(0.05, unit="m/s", description="speed once aligned, until the gripper's switch", gt=0, le=0.2)
+    aligned_within: float = arg(0.06, unit="rad", description="bearing that counts as centred", gt=0)
+    blind_distance: float = arg(0.6, unit="m", description="creep straight on once the block is this near", gt=0)
+    kp: float = arg(1.6, description="turn rate per radian of bearing", gt=0)
+
+
+@register
+class ApproachBlock(Leaf):
+    """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
+    approaching slowly) and Block Aligned (creep straight on, the block now below the camera's view,
+    until the gripper's bump switch closes). Runs; succeeds on the switch; fails when the block is
+    lost from view before it was aligned. Put a timeout round it."""
+
+    kind = "ApproachBlock"
+    Args = ApproachArgs
+    writes = {"block_visible": "bool"}
+    capabilities = frozenset({"camera", "drive", "gripper"})
+    category = "manipulation"
+
+    def start(self) -> None:
+        self.aligned = False
+        self.pid = Pid(self.args.kp, 0.0, 0.05, limit=0.8)
+        self.last_t = self.ctx.clock.now()
+        self.missed = 0
+
+    def step(self) -> Status:
+        ctx = self.ctx
+        now = ctx.clock.now()
+        dt, self.last_t = now - self.last_t, now
+        if ctx.read("bumpers").gripper:
+            stop(ctx)
+            return Status.SUCCESS
+        if self.aligned:
+            drive(ctx, self.args.creep, 0.0)
+            return Status.RUNNING
+        frame = ctx.read("camera")
+        found = (
+            detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision) if frame is not None else []
+        )
+        self.write("block_visible", bool(found))
+        if not found:
+            self.missed += 1
+            if self.missed > 3:
+                stop(ctx)
+                return Status.FAILURE
+            return Status.RUNNING
+        self.missed = 0
+        block = found[0]
+        x, y = block.position_in_robot(frame.spec)
+        bearing = math.atan2(y, x)  # from the robot's centre, not the camera
+        turn = self.pid(bearing, dt)
+        near = math.hypot(x, y) < self.args.blind_distance
+        if near and abs(bearing) < self.args.aligned_within:
+            self.aligned = True
+            drive(ctx, self.args.creep, 0.0)
+            return Status.RUNNING
+        forward = self.args.speed if abs(bearing) < 0.3 else 0.0
+        drive(ctx, forward if not near else self.args.creep, turn)
+        return Status.RUNNING
+
+    def halt(self, new_status: Status) -> None:
+        stop(self.ctx)
+
+
+class GraspArgs(LeafArgs):
+    hold_s: float = arg(0.4, unit="s", description="time for the jaws to close", gt=0)
+
+
+@register
+class GraspBlock(Leaf):
+    """The grasp sequence after the approach: close on the block, lift, move over the funnel,
+    release. Runs; succeeds when the block went in (the gripper switch saw it held through the lift),
+    counting it in blocks_stored and in its column; fails otherwise."""
+
+    kind = "GraspBlock"
+    Args = GraspArgs
+    reads = {"blocks_stored": "int", "column_counts": "list", "flipper": "str"}
+    writes = {"blocks_stored": "int", "column_counts": "list", "last_release_s": "float"}
+    capabilities = frozenset({"arm", "gripper", "hopper"})
+    category = "manipulation"
+
+    def start(self) -> None:
+        self.arm = robot_profile(self.ctx).arm
+        self.stage = 0
+        self.stage_t = self.ctx.clock.now()
+        self.held = False
+        self._command("ready", self.arm.gripper_closed_us)
+
+    def _command(self, pose: str, gripper_us: float) -> None:
+        x, z = (self.arm.funnel_x, self.arm.funnel_z) if pose == "funnel" else POSES[pose]
+        p = reach(self.arm, x, z)
+        self.target = (p.shoulder_us, p.elbow_us, gripper_us)
+        self.ctx.hal.devices["arm"].command(*self.target)
+
+    def _arrived(self) -> bool:
+        s = self.ctx.hal.devices["arm"].read()
+        return all(
+            abs(a - b) < SETTLE_US for a, b in zip((s.shoulder_us, s.elbow_us, s.gripper_us), self.target, strict=True)
+        )
+
+    def step(self) -> Status:
+        now = self.ctx.clock.now()
+        if not self._arrived() or now - self.stage_t < (self.args.hold_s if self.stage == 0 else 0.0):
+            return Status.RUNNING
+        if self.stage == 0:  # closed on it: lift
+            self._command("carry", self.arm.gripper_closed_us)
+        elif self.stage == 1:  # lifted: is it still in the jaws?
+            self.held = self.ctx.read("bumpers").gripper
+            if not self.held:
+                self._command("ready", self.arm.gripper_open_us)
+                return Status.FAILURE
+            self._command("funnel", self.arm.gripper_closed_us)
+        elif self.stage == 2:  # over the funnel: let go
+            self._command("funnel", self.arm.gripper_open_us)
+        else:
+            counts = list(self.read("column_counts") or [0, 0])
+            counts[0 if self.read("flipper") == "A" else 1] += 1
+            self.write("column_counts", counts)
+            self.write("blocks_stored", self.read("blocks_stored") + 1)
+            self.write("last_release_s", now)
+            return Status.SUCCESS
+        self.stage += 1
+        self.stage_t = now
+        return Status.RUNNING
+
+
+class FlipperArgs(LeafArgs):
+    delay: float = arg(2.0, unit="s", description="wait after the release before changing side", ge=0)
+
+
+@register
+class SwitchFlipper(Leaf):
+    """The document's flipper rule: a set delay after each release, change to the other column
+    (A: right, B: left). Runs for the delay, then succeeds."""
+
+    kind = "SwitchFlipper"
+    Args = FlipperArgs
+    reads = {"flipper": "str", "last_release_s": "float"}
+    writes = {"flipper": "str"}
+    capabilities = frozenset({"hopper"})
+    category = "manipulation"
+
+    def step(self) -> Status:
+        if self.ctx.clock.now() - self.read("last_release_s") < self.args.delay:
+            return Status.RUNNING
+        side = "B" if self.read("flipper") == "A" else "A"
+        self.ctx.hal.devices["hopper"].set_flipper(side)
+        self.write("flipper", side)
+        return Status.SUCCESS
+
+
+class DeployArgs(LeafArgs):
+    distance: float = arg(0.35, unit="m", description="how far to drive forward with the door open", gt=0)
+    speed: float = arg(0.1, unit="m/s", description="how fast", gt=0, le=0.3)
+
+
+@register
+class DeployTower(Leaf):
+    """Construct: open the hopper's door, drive forward a set distance (the stacks stay standing
+    behind), close the door. Runs, then succeeds; empties the hopper's counts."""
+
+    kind = "DeployTower"
+    Args = DeployArgs
+    writes = {"blocks_stored": "int", "column_counts": "list", "towers_built": "int"}
+    reads = {"towers_built": "int"}
+    capabilities = frozenset({"hopper", "drive"})
+    category = "manipulation"
+
+    def start(self) -> None:
+        self.ctx.hal.devices["hopper"].set_door(True)
+        self.until = self.ctx.clock.now() + self.args.distance / self.args.speed
+
+    def step(self) -> Status:
+        if self.ctx.clock.now() < self.until:
+            drive(self.ctx, self.args.speed, 0.0)
+            return Status.RUNNING
+        stop(self.ctx)
+        self.ctx.hal.devices["hopper"].set_door(False)
+        self.write("blocks_stored", 0)
+        self.write("column_counts", [0, 0])
+        self.write("towers_built", self.read("towers_built") + 1)
+        return Status.SUCCESS
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)

@@ -1,0 +1,87 @@
+"""Block collection and construction leaves in the simulator: visual servoing and the grasp
+sequence, the flipper, and the tower's release with the design document's loads."""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from shelterbot.engine.loader import load_mission
+from shelterbot.engine.runner import Engine
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose
+from shelterbot.sim.scoring import score
+
+EXAMPLES = Path(__file__).parent.parent / "missions" / "examples"
+
+
+def run(mission, arena, seed=0):
+    hal = make_sim_hal(arena, mission.robot, seed)
+    engine = Engine(mission, hal, None, seed=seed, prior_map=arena.prior())
+    return engine.run(), engine, hal.world
+
+
+def room(**kw):
+    return ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.0, y=1.5), **kw)
+
+
+def test_visual_servoing_picks_up_a_block_1_m_ahead_at_20_degrees():
+    a = math.radians(20)
+    arena = room(blocks=[Block(x=1.0 + math.cos(a), y=1.5 + math.sin(a), colour="red")])
+    result, engine, world = run(load_mission(EXAMPLES / "collect_one.yaml"), arena)
+    assert result.outcome == "success"
+    assert world.hopper.columns == [["red"], []]  # in the column flipper A selects
+    assert engine.board.get("blocks_stored") == 1 and engine.board.get("column_counts") == [1, 0]
+    assert engine.board.get("flipper") == "B"  # changed side after the release
+
+
+def test_the_grasp_sequence_fails_with_nothing_in_the_jaws(tmp_path):
+    mission = tmp_path / "grasp.yaml"
+    mission.write_text(
+        """
+mission: empty grasp
+blackboard:
+  blocks_stored: {type: int}
+  column_counts: {type: list, default: [0, 0]}
+  flipper: {type: str, default: A}
+  last_release_s: {type: float}
+tree:
+  sequence:
+    children:
+      - MoveArm: {pose: ready, gripper: open}
+      - GraspBlock
+"""
+    )
+    result, engine, world = run(load_mission(mission), room())
+    assert result.outcome == "failure"
+    assert engine.board.get("blocks_stored") == 0 and world.hopper.columns == [[], []]
+
+
+DEPLOY = """
+mission: deploy
+blackboard:
+  blocks_stored: {type: int}
+  column_counts: {type: list, default: [0, 0]}
+  towers_built: {type: int}
+tree:
+  DeployTower: {distance: 0.35}
+"""
+
+
+@pytest.mark.parametrize(
+    "load,towers",
+    [((0, 0), []), ((3, 0), [(3, 1)]), ((3, 1), [(4, 2)]), ((3, 3), [(6, 2)])],
+    ids=["empty", "one full column", "uneven 3+1", "six blocks"],
+)
+def test_the_release_with_the_documents_loads(tmp_path, load, towers):
+    path = tmp_path / "deploy.yaml"
+    path.write_text(DEPLOY)
+    mission = load_mission(path)
+    hal = make_sim_hal(room(), mission.robot, 0)
+    hal.world.hopper.columns = [["red"] * load[0], ["blue"] * load[1]]
+    engine = Engine(mission, hal, None, seed=0, prior_map=room().prior())
+    assert engine.run().outcome == "success"
+    assert [(t.blocks, t.columns) for t in score(hal.world).towers] == towers
+    assert engine.board.get("towers_built") == 1
+    x, _, _ = hal.world.pose
+    assert x == pytest.approx(1.35, abs=0.05)  # drove on the set distance
