@@ -243,3 +243,53 @@ class RecoverFromCollision(Leaf):
     def halt(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
             stop(self.ctx)
+
+
+class WallArgs(LeafArgs):
+    target: float = arg(0.2, unit="m", description="distance from the left side to the wall", gt=0)
+    speed: float = arg(0.2, unit="m/s", description="speed along the wall", gt=0, le=0.5)
+
+
+@register
+class FollowWall(Leaf):
+    """Follow the wall on the left at `target` metres (the document's second implementation: Find
+    Wall, Align With Wall, Wall Ahead, Turn At Wall End). Runs until halted; writes wall_state."""
+
+    kind = "FollowWall"
+    Args = WallArgs
+    writes = {"wall_state": "str"}
+    capabilities = frozenset({"drive", "sonars"})
+    category = "control"
+
+    def start(self) -> None:
+        from .wallfollow import WallFollower, WallParams
+
+        profile = robot_profile(self.ctx)
+        gains = profile.pid.get("wall")
+        kp, kd = (gains.kp, gains.kd) if gains else (2.5, 0.4)
+        left = sorted((m for m in profile.sonars if m.name.startswith("left")), key=lambda m: -m.x)
+        self.names = (left[0].name, left[-1].name)
+        spacing = abs(left[0].x - left[-1].x) or 0.2
+        self.follower = WallFollower(
+            WallParams(target=self.args.target, speed=self.args.speed), Pid(kp, 0.0, kd), Pid(1.5, 0.0, 0.1), spacing
+        )
+        self.last_t = self.ctx.clock.now()
+
+    def step(self) -> Status:
+        from .wallfollow import Readings
+
+        now = self.ctx.clock.now()
+        son = self.ctx.read("sonars")
+        ahead = min(
+            (r for n, r in zip(son.names, son.ranges, strict=True) if n.startswith("front") and r == r),
+            default=math.nan,
+        )
+        readings = Readings(son[self.names[0]], son[self.names[1]], ahead)
+        forward, turn = self.follower.command(readings, now - self.last_t)
+        self.last_t = now
+        drive(self.ctx, forward, turn)
+        self.write("wall_state", self.follower.state)
+        return Status.RUNNING
+
+    def halt(self, new_status: Status) -> None:
+        stop(self.ctx)

@@ -110,3 +110,39 @@ def test_the_exploration_mission_reaches_its_goals():
     assert engine.board.get("goals_reached") == 3
     pose = engine.board.get("pose")
     assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.08
+
+
+def test_wall_following_goes_round_a_room_at_20_cm(tmp_path):
+    mission = tmp_path / "wall.yaml"
+    mission.write_text(
+        """
+mission: wall
+round: {duration_s: 80}
+blackboard:
+  wall_state: {type: str}
+tree:
+  FollowWall: {target: 0.2}
+"""
+    )
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 0)
+    world = hal.world
+    engine = Engine(loaded, hal, None, prior_map=arena.prior())
+    samples = []
+    step_until = world.step_until
+
+    def watch(t):  # the true distance from the robot's left side to the nearest wall, each tick
+        step_until(t)
+        x, y, th = world.pose
+        lx, ly = x - 0.189 * math.sin(th), y + 0.189 * math.cos(th)
+        samples.append((x, y, min(lx, 3 - lx, ly, 2 - ly), engine.board.get("wall_state")))
+
+    hal.clock._advance = watch
+    engine.run()
+    aligned = np.array([d for _, _, d, state in samples if state == "align with wall"])
+    assert len(aligned) > 0.6 * len(samples)
+    assert abs(np.median(aligned) - 0.2) < 0.03
+    assert np.mean(np.abs(aligned - 0.2) < 0.05) > 0.8
+    xs, ys = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
+    assert xs.min() < 0.5 and xs.max() > 2.5 and ys.min() < 0.5 and ys.max() > 1.5  # all the way round
