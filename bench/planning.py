@@ -1,4 +1,5 @@
-"""Planning benchmark: RRT (OMPL) and BFS side by side on every legacy map and on generated arenas.
+"""Planning benchmark: RRT (OMPL) and BFS side by side on every legacy map and on generated arenas,
+and path following accuracy on the odometry pose and on the particle filter's pose.
 
 For each map, problems run from the start pose to the construction site (when the robot fits
 there) and to random goals at least 1.5 m away where the robot can turn on the spot. Printed per
@@ -11,14 +12,19 @@ The last line is one JSON object.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
 from shelterbot.behaviours.planning import CSpace, PlannerConfig, free_cells, grid_optimal_length, plan
+from shelterbot.behaviours.sensing import observation_beams, wheel_travel
 from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena
 from shelterbot.maps.grid import OccupancyGrid
 from shelterbot.maps.io import load_map
@@ -50,6 +56,60 @@ def problems(arena, rng, goals: int):
             if math.isfinite(grid_optimal_length(cspace, start, goal)):
                 out.append((start, goal))
     return cspace, out
+
+
+def _distance_to_path(x: float, y: float, path) -> float:
+    best = math.inf
+    for a, b in itertools.pairwise(path):
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        t = max(0.0, min(1.0, ((x - a[0]) * dx + (y - a[1]) * dy) / max(dx * dx + dy * dy, 1e-12)))
+        best = min(best, math.hypot(x - a[0] - t * dx, y - a[1] - t * dy))
+    return best
+
+
+def following(arena, estimator: str, seed: int):
+    """The document's waypoint test: drive a planned path on an estimated pose (odometry alone, or the
+    particle filter) and measure, every step, how far the true robot is from the path. The path is
+    planned round the hidden walls too (this measures the following, not the mapping)."""
+    profile = load_profile("rss2015")
+    arena = arena.model_copy(update={"blocks": []})
+    hal = make_sim_hal(arena, profile, seed)
+    world = hal.world
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=True), SIDE)
+    goal = (arena.sites[0].x, arena.sites[0].y, 0.0)
+    result = plan(cspace, world.pose, goal, PlannerConfig(), seed=seed)
+    if not result.ok:
+        return None
+    follower = PathFollower(result.path, FollowerParams(), Pid(2.0, 0, 0.1), Pid(0.8))
+    d = profile.drive
+    pose = list(world.pose)
+    pf = ParticleFilter(
+        OccupancyGrid.from_map(arena, include_hidden=False), LocalizationParams(), np.random.default_rng(seed)
+    )
+    pf.reset_at(tuple(pose))
+    last = hal.devices["encoders"].read()
+    deviations = []
+    for tick in range(1200):
+        forward, turn, state = follower.command(tuple(pose), 0.1)
+        if state != "running":
+            break
+        hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        dl, dr = wheel_travel(last, enc, profile)
+        last = enc
+        if estimator == "odometry":
+            dd, dth = (dl + dr) / 2, (dr - dl) / d.wheel_base
+            mid = pose[2] + dth / 2
+            pose = [pose[0] + dd * math.cos(mid), pose[1] + dd * math.sin(mid), pose[2] + dth]
+        else:
+            pf.predict(dl, dr, d.wheel_base)
+            beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), profile)
+            pf.update(beams, hal.clock.now())
+            pose = list(pf.estimate()[0])
+        x, y, _ = world.pose
+        deviations.append(_distance_to_path(x, y, result.path))
+    return deviations
 
 
 def main() -> None:
@@ -96,6 +156,20 @@ def main() -> None:
             f"p95 {f['length_ratio_p95']}"
         )
     figures["rrt_to_bfs_median_time"] = round(figures["rrt"]["median_ms"] / max(figures["bfs"]["median_ms"], 1e-9), 2)
+    tracks = [load_map()[0]] + [generate_arena(4000 + k) for k in range(2 if opts.quick else 10)]
+    for estimator in ("odometry", "filter"):
+        devs = [d for k, arena in enumerate(tracks) if (d := following(arena, estimator, k))]
+        flat = np.concatenate(devs)
+        figures[f"follow_{estimator}"] = {
+            "runs": len(devs),
+            "mean_m": round(float(flat.mean()), 4),
+            "max_m": round(float(flat.max()), 4),
+        }
+        f = figures[f"follow_{estimator}"]
+        print(
+            f"path following on the {estimator} pose ({f['runs']} runs): distance from the path per step "
+            f"mean {f['mean_m'] * 100:.1f} cm, max {f['max_m'] * 100:.1f} cm"
+        )
     print(json.dumps(figures))
 
 
