@@ -84,6 +84,8 @@ class ApproachBlock(Leaf):
     capabilities = frozenset({"camera", "drive", "gripper"})
     category = "manipulation"
 
+    uses_gripper = True
+
     def start(self) -> None:
         self.aligned = False
         self.pid = Pid(self.args.kp, 0.0, 0.05, limit=0.8)
@@ -94,7 +96,7 @@ class ApproachBlock(Leaf):
         ctx = self.ctx
         now = ctx.clock.now()
         dt, self.last_t = now - self.last_t, now
-        if ctx.read("bumpers").gripper:
+        if self.uses_gripper and ctx.read("bumpers").gripper:
             stop(ctx)
             return Status.SUCCESS
         if self.aligned:
@@ -246,6 +248,65 @@ class DeployTower(Leaf):
         self.write("blocks_stored", 0)
         self.write("column_counts", [0, 0])
         self.write("towers_built", self.read("towers_built") + 1)
+        return Status.SUCCESS
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)
+
+
+@register
+class DriveOverBlock(ApproachBlock):
+    """The alternate design's collection: line up on the block in view and drive over it until the
+    channel under the base takes it in. Runs; succeeds when the channel's count goes up; fails when
+    the block is lost from view before it was lined up."""
+
+    kind = "DriveOverBlock"
+    uses_gripper = False
+    writes = {"block_visible": "bool", "blocks_stored": "int"}
+    reads = {"blocks_stored": "int"}
+    capabilities = frozenset({"camera", "drive", "drive_over"})
+
+    def start(self) -> None:
+        super().start()
+        self.count = self.ctx.hal.devices["channel"].count()
+
+    def step(self) -> Status:
+        if self.ctx.hal.devices["channel"].count() > self.count:
+            stop(self.ctx)
+            self.write("blocks_stored", self.read("blocks_stored") + 1)
+            return Status.SUCCESS
+        status = super().step()
+        return Status.RUNNING if status == Status.SUCCESS else status
+
+
+class ReleaseArgs(LeafArgs):
+    distance: float = arg(0.5, unit="m", description="how far to drive forward with the rear wall up", gt=0)
+    speed: float = arg(0.1, unit="m/s", description="how fast", gt=0, le=0.3)
+
+
+@register
+class ReleaseChannel(Leaf):
+    """The alternate design's construction: lift the channel's rear wall, drive forward (the blocks
+    stay behind as a one-block-high wall), lower the wall. Runs, then succeeds."""
+
+    kind = "ReleaseChannel"
+    Args = ReleaseArgs
+    writes = {"blocks_stored": "int"}
+    capabilities = frozenset({"drive", "drive_over"})
+    category = "manipulation"
+
+    def start(self) -> None:
+        self.ctx.hal.devices["channel"].set_rear_wall(True)
+        self.until = self.ctx.clock.now() + self.args.distance / self.args.speed
+
+    def step(self) -> Status:
+        if self.ctx.clock.now() < self.until:
+            drive(self.ctx, self.args.speed, 0.0)
+            return Status.RUNNING
+        stop(self.ctx)
+        self.ctx.hal.devices["channel"].set_rear_wall(False)
+        self.write("blocks_stored", 0)
         return Status.SUCCESS
 
     def halt(self, new_status: Status) -> None:

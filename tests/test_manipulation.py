@@ -85,3 +85,45 @@ def test_the_release_with_the_documents_loads(tmp_path, load, towers):
     assert engine.board.get("towers_built") == 1
     x, _, _ = hal.world.pose
     assert x == pytest.approx(1.35, abs=0.05)  # drove on the set distance
+
+
+def test_the_drive_over_robot_collects_a_block_and_leaves_a_wall(tmp_path):
+    mission = tmp_path / "drive_over.yaml"
+    mission.write_text(
+        """
+mission: drive over
+robot: drive_over
+round: {duration_s: 60}
+blackboard:
+  block_visible: {type: bool}
+  blocks_stored: {type: int}
+tree:
+  sequence:
+    children:
+      - timeout: {seconds: 30, child: DriveOverBlock}
+      - timeout: {seconds: 30, child: DriveOverBlock}
+      - ReleaseChannel: {distance: 0.5}
+"""
+    )
+    a = math.radians(15)
+    blocks = [
+        Block(x=1.0 + math.cos(a), y=1.5 + math.sin(a), colour="green"),
+        Block(x=1.0 + 1.7 * math.cos(a), y=1.5 + 1.7 * math.sin(a), colour="blue"),
+    ]
+    result, engine, world = run(load_mission(mission), room(blocks=blocks))
+    assert result.outcome == "success", result
+    assert engine.board.get("blocks_stored") == 0 and not world.channel
+    laid = sorted(world.blocks.values(), key=lambda b: b.body.position[0])
+    assert len(laid) == 2
+    gap = math.dist(laid[0].body.position, laid[1].body.position)
+    assert gap < 0.07  # side by side behind the robot: a one-block-high wall
+
+
+def test_an_arm_leaf_does_not_validate_for_the_drive_over_robot(tmp_path):
+    from shelterbot.engine.errors import UserError
+
+    mission = tmp_path / "grasp.yaml"
+    mission.write_text("mission: m\nrobot: drive_over\ntree:\n  MoveArm: {pose: ready}\n")
+    with pytest.raises(UserError) as info:
+        load_mission(mission)
+    assert [d.kind for d in info.value.diagnostics] == ["capability"]
