@@ -284,7 +284,7 @@ class FollowWall(Leaf):
             (r for n, r in zip(son.names, son.ranges, strict=True) if n.startswith("front") and r == r),
             default=math.nan,
         )
-        readings = Readings(son[self.names[0]], son[self.names[1]], ahead)
+        readings = Readings(son[self.names[0]], son[self.names[1]], ahead, self.map_left())
         forward, turn = self.follower.command(readings, now - self.last_t)
         self.last_t = now
         drive(self.ctx, forward, turn)
@@ -293,3 +293,26 @@ class FollowWall(Leaf):
 
     def halt(self, new_status: Status) -> None:
         stop(self.ctx)
+
+    def map_left(self) -> float | None:
+        return None
+
+
+@register
+class FollowWallMapped(FollowWall):
+    """The document's map-informed wall following: as FollowWall, with the distance error a blend of
+    the left sonars' and the map's distance from the left side at the localized pose (smoother, and
+    robust to a lost sonar reading). Runs until halted."""
+
+    kind = "FollowWallMapped"
+    reads = {"pose": "pose"}
+    writes = {"wall_state": "str"}
+
+    def map_left(self) -> float | None:
+        pose = self.read("pose")
+        if pose is None:
+            return None
+        x, y, th = pose
+        half = robot_profile(self.ctx).footprint_side / 2
+        grid = robot_map(self.ctx).grid
+        return float(grid.clearance(x - half * math.sin(th), y + half * math.cos(th)))

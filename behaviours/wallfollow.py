@@ -7,6 +7,9 @@ and the front sonars.
 - Wall Ahead: rotate clockwise on the spot until the way ahead is clear.
 - Turn At Wall End: the wall on the left has ended: turn counter-clockwise while creeping forward
   until it is found again.
+
+The document's map-informed variant (a potential combining the sonars with the map distances at
+the localized pose) is the same follower given the map's distance as well (`Readings.map_left`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ class WallParams(BaseModel):
     lost_left: float = Field(0.6, gt=0, description="m: a left reading beyond this means the wall has ended")
     turn_rate: float = Field(1.0, gt=0, description="rad/s when turning on the spot")
     corner_radius: float = Field(0.35, gt=0, description="m: the arc round a wall's end")
+    map_weight: float = Field(0.5, ge=0, le=1, description="map-informed: the map's share of the distance error")
 
 
 @dataclass
@@ -35,6 +39,7 @@ class Readings:
     left_front: float
     left_rear: float
     ahead: float  # nearest of the front sonars (and the depth camera's wall ahead, when given)
+    map_left: float | None = None  # map-informed: the map's distance from the left side, at the localized pose
 
 
 class WallFollower:
@@ -87,5 +92,10 @@ class WallFollower:
         rear = min(r.left_rear, p.lost_left)
         side = (front + rear) / 2
         tilt = math.atan2(front - rear, self.spacing)  # positive: turned away from the wall
-        turn = self.distance(side - p.target, dt) + self.angle(tilt, dt)
+        error = side - p.target
+        if r.map_left is not None:
+            # the document's map-informed variant: a potential summing the signed differences between
+            # actual and desired distances, from the sonars and from the localized pose on the map
+            error = (1 - p.map_weight) * error + p.map_weight * (min(r.map_left, p.lost_left) - p.target)
+        turn = self.distance(error, dt) + self.angle(tilt, dt)
         return p.speed * max(0.3, 1.0 - abs(tilt)), max(-1.5, min(1.5, turn))

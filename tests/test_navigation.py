@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
 from shelterbot.behaviours.planning import CSpace, PlannerConfig, plan
@@ -112,7 +113,19 @@ def test_the_exploration_mission_reaches_its_goals():
     assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.08
 
 
-def test_wall_following_goes_round_a_room_at_20_cm(tmp_path):
+WALL_MISSIONS = {
+    "reflexive": "  FollowWall: {target: 0.2}\n",
+    "map-informed": """  parallel:
+    policy: all
+    children:
+      - repeat: {child: {Localize: {particles: 500}}}
+      - FollowWallMapped: {target: 0.2}
+""",
+}
+
+
+@pytest.mark.parametrize("variant", list(WALL_MISSIONS))
+def test_wall_following_goes_round_a_room_at_20_cm(tmp_path, variant):
     mission = tmp_path / "wall.yaml"
     mission.write_text(
         """
@@ -120,9 +133,14 @@ mission: wall
 round: {duration_s: 80}
 blackboard:
   wall_state: {type: str}
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
 tree:
-  FollowWall: {target: 0.2}
 """
+        + WALL_MISSIONS[variant]
     )
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
     loaded = load_mission(mission)
