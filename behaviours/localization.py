@@ -124,7 +124,6 @@ class ParticleFilter:
         self.best_index = 0
         self.bad_since: float | None = None
         self.w_slow = self.w_fast = 0.0
-        self.last_pose = np.zeros(3)
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
         self.fit = 0.0  # running share of beams the best particle leaves unexplained
 
@@ -136,7 +135,6 @@ class ParticleFilter:
         self.particles[:, 1] = pose[1] + self.rng.normal(0, spread_xy, n)
         self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))
         self._uniform_weights()
-        self.last_pose = np.array(pose, float)
         self.bad_since = None
         self.fit = 0.0
 

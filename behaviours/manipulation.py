@@ -223,8 +223,36 @@ class DeployArgs(LeafArgs):
     speed: float = arg(0.1, unit="m/s", description="how fast", gt=0, le=0.3)
 
 
+class _ReleaseDrivingOn(Leaf):
+    """Open something at the back, drive forward a set distance (what was held stays behind), close
+    it again: the shared motion of both designs' construction."""
+
+    def set_open(self, open_: bool) -> None:
+        raise NotImplementedError
+
+    def finished(self) -> None:
+        """Book-keeping once closed again."""
+
+    def start(self) -> None:
+        self.set_open(True)
+        self.until = self.ctx.clock.now() + self.args.distance / self.args.speed
+
+    def step(self) -> Status:
+        if self.ctx.clock.now() < self.until:
+            drive(self.ctx, self.args.speed, 0.0)
+            return Status.RUNNING
+        stop(self.ctx)
+        self.set_open(False)
+        self.finished()
+        return Status.SUCCESS
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)
+
+
 @register
-class DeployTower(Leaf):
+class DeployTower(_ReleaseDrivingOn):
     """Construct: open the hopper's door, drive forward a set distance (the stacks stay standing
     behind), close the door. Runs, then succeeds; empties the hopper's counts."""
 
@@ -235,24 +263,13 @@ class DeployTower(Leaf):
     capabilities = frozenset({"hopper", "drive"})
     category = "manipulation"
 
-    def start(self) -> None:
-        self.ctx.hal.devices["hopper"].set_door(True)
-        self.until = self.ctx.clock.now() + self.args.distance / self.args.speed
+    def set_open(self, open_: bool) -> None:
+        self.ctx.hal.devices["hopper"].set_door(open_)
 
-    def step(self) -> Status:
-        if self.ctx.clock.now() < self.until:
-            drive(self.ctx, self.args.speed, 0.0)
-            return Status.RUNNING
-        stop(self.ctx)
-        self.ctx.hal.devices["hopper"].set_door(False)
+    def finished(self) -> None:
         self.write("blocks_stored", 0)
         self.write("column_counts", [0, 0])
         self.write("towers_built", self.read("towers_built") + 1)
-        return Status.SUCCESS
-
-    def halt(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            stop(self.ctx)
 
 
 @register
@@ -286,7 +303,7 @@ class ReleaseArgs(LeafArgs):
 
 
 @register
-class ReleaseChannel(Leaf):
+class ReleaseChannel(_ReleaseDrivingOn):
     """The alternate design's construction: lift the channel's rear wall, drive forward (the blocks
     stay behind as a one-block-high wall), lower the wall. Runs, then succeeds."""
 
@@ -296,19 +313,8 @@ class ReleaseChannel(Leaf):
     capabilities = frozenset({"drive", "drive_over"})
     category = "manipulation"
 
-    def start(self) -> None:
-        self.ctx.hal.devices["channel"].set_rear_wall(True)
-        self.until = self.ctx.clock.now() + self.args.distance / self.args.speed
+    def set_open(self, open_: bool) -> None:
+        self.ctx.hal.devices["channel"].set_rear_wall(open_)
 
-    def step(self) -> Status:
-        if self.ctx.clock.now() < self.until:
-            drive(self.ctx, self.args.speed, 0.0)
-            return Status.RUNNING
-        stop(self.ctx)
-        self.ctx.hal.devices["channel"].set_rear_wall(False)
+    def finished(self) -> None:
         self.write("blocks_stored", 0)
-        return Status.SUCCESS
-
-    def halt(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            stop(self.ctx)

@@ -97,7 +97,6 @@ class _Scope:
 
     file: str
     args: dict[str, Any] | None = None
-    arg_specs: dict[str, ParamSpec] | None = None
     remap: Callable[[str], str] = str  # key inside the subtree -> key of the mission (identity at top)
     stack: tuple[str, ...] = ()
 
@@ -734,7 +733,6 @@ class _Loader:
         inner_scope = _Scope(
             sub.file,
             args=args,
-            arg_specs=sub.spec.params,
             remap=lambda k, _r=renamed, _o=outer: _r[k] if k in _r else _o(k),
             stack=(*scope.stack, sub.name),
         )
