@@ -108,6 +108,14 @@ class UpdateResult:
     resampled: bool
 
 
+def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+    """filterpy's systematic resampler, made repeatable: it draws its one offset from numpy's global
+    random state, so that state is set from the run's generator first (nothing else here uses it).
+    Without a generator (a draw only for display) a fixed seed is used, so display never changes a run."""
+    np.random.seed(int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345)
+    return systematic_resample(weights)
+
+
 def _wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
@@ -258,7 +266,7 @@ class ParticleFilter:
         resampled = False
         n_eff = 1.0 / np.sum(self.weights**2)
         if n_eff < self.params.resample_ratio * len(self.weights):
-            index = systematic_resample(self.weights)
+            index = _systematic(self.weights, self.rng)
             if len(index) > self.params.particles and self._spread() < 2 * self.params.lost_spread_m:
                 index = index[:: len(index) // self.params.particles][: self.params.particles]
             self.particles = self.particles[index]
@@ -302,5 +310,5 @@ class ParticleFilter:
 
     def thinned(self, k: int = 100) -> list[list[float]]:
         """A few particles for the viewer (a systematic draw, so they show the distribution)."""
-        index = systematic_resample(self.weights)[:: max(1, len(self.weights) // k)]
+        index = _systematic(self.weights, None)[:: max(1, len(self.weights) // k)]
         return [[round(float(v), 3) for v in self.particles[i]] for i in index]

@@ -76,7 +76,7 @@ class ApproachBlock(Leaf):
     """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
     approaching slowly) and Block Aligned (creep straight on, the block now below the camera's view,
     until the gripper's bump switch closes). Runs; succeeds on the switch; fails when the block is
-    lost from view before it was aligned. Put a timeout round it."""
+    lost from view before it was aligned, or when a front bumper closes first. Put a timeout round it."""
 
     kind = "ApproachBlock"
     Args = ApproachArgs
@@ -96,9 +96,13 @@ class ApproachBlock(Leaf):
         ctx = self.ctx
         now = ctx.clock.now()
         dt, self.last_t = now - self.last_t, now
-        if self.uses_gripper and ctx.read("bumpers").gripper:
+        bumpers = ctx.read("bumpers")
+        if self.uses_gripper and bumpers.gripper:
             stop(ctx)
             return Status.SUCCESS
+        if bumpers.any_front:  # the base hit something before the block reached the jaws
+            stop(ctx)
+            return Status.FAILURE
         if self.aligned:
             drive(ctx, self.args.creep, 0.0)
             return Status.RUNNING
@@ -265,11 +269,26 @@ class DeployTower(_ReleaseDrivingOn):
 
     def set_open(self, open_: bool) -> None:
         self.ctx.hal.devices["hopper"].set_door(open_)
+        if open_:
+            self.tower_at = self._tower_position()
+
+    def _tower_position(self) -> tuple[float, float] | None:
+        pose = self.ctx.blackboard.values.get("pose")
+        hopper = robot_profile(self.ctx).hopper
+        if pose is None or hopper is None:
+            return None
+        return pose[0] + hopper.x * math.cos(pose[2]), pose[1] + hopper.x * math.sin(pose[2])
 
     def finished(self) -> None:
         self.write("blocks_stored", 0)
         self.write("column_counts", [0, 0])
         self.write("towers_built", self.read("towers_built") + 1)
+        if self.tower_at is not None and self.ctx.prior_map is not None:
+            from .perception import robot_map
+
+            x, y = self.tower_at
+            r = 0.09  # the 3x2 tower's half-width, and a little
+            robot_map(self.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
 
 
 @register

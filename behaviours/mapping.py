@@ -71,6 +71,7 @@ class RobotMap:
     min_distance_m: float = 0.15  # a new segment must be this far from known walls everywhere along it
     min_length_m: float = 0.12
     segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+    extra: list[list[tuple[float, float]]] = field(default_factory=list)
     grid: OccupancyGrid = field(init=False)
 
     def __post_init__(self) -> None:
@@ -83,10 +84,18 @@ class RobotMap:
         xs, ys = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
         return bool(np.all(self.grid.clearance(xs, ys) > self.min_distance_m))
 
+    def add_obstacle(self, polygon: list[tuple[float, float]]) -> None:
+        """Something the robot itself put in the world (a tower it built): plan round it from now on."""
+        self.extra.append(polygon)
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        self.grid = self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments] + self.extra)
+
     def add_points(self, points: np.ndarray, tolerance: float = 0.04) -> list:
         """Fit segments to world points seen along a depth row; add the new ones. Returns them."""
         added = [s for s in fit_segments(points, tolerance) if self.is_new(*s)]
         if added:
             self.segments.extend(added)
-            self.grid = self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments])
+            self._rebuild()
         return added

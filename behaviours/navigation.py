@@ -55,11 +55,16 @@ class ChooseExplorationGoal(Leaf):
         return Status.SUCCESS
 
 
+class SiteArgs(LeafArgs):
+    drive_out: float = arg(0.4, unit="m", description="room to leave ahead of the stop, for the release", gt=0)
+
+
 @register
 class ChooseSite(Leaf):
     """Set the goal to the construction site: the map's, or the roomiest free point. Succeeds."""
 
     kind = "ChooseSite"
+    Args = SiteArgs
     reads = {"pose": "pose"}
     writes = {"goal": "pose"}
     category = "planning"
@@ -68,8 +73,22 @@ class ChooseSite(Leaf):
         sites = [(s.x, s.y) for s in self.ctx.prior_map.sites]
         x, y = construction_site(cspace(self.ctx), sites)
         pose = self.read("pose") or [x, y, 0.0]
-        # arrive facing away from the site's approach: the hopper (at the back) then sits over it
-        self.write("goal", [x, y, math.atan2(y - pose[1], x - pose[0])])
+        approach = math.atan2(y - pose[1], x - pose[0])
+        # Stop past the site by the hopper's offset, so that the hopper (behind the base) is over it,
+        # facing a way with room to drive out and leave the tower: of 16 headings, the one nearest the
+        # approach for which the stop and the drive-out are both free.
+        profile = robot_profile(self.ctx)
+        back = -profile.hopper.x if profile.hopper is not None else 0.0
+        space = cspace(self.ctx)
+        goal = [x, y, approach]
+        for k in sorted(range(16), key=lambda k: abs(math.remainder(k * math.pi / 8 - approach, 2 * math.pi))):
+            h = k * math.pi / 8
+            stop_at = (x + back * math.cos(h), y + back * math.sin(h), h)
+            out = (stop_at[0] + self.args.drive_out * math.cos(h), stop_at[1] + self.args.drive_out * math.sin(h), h)
+            if space.valid(*stop_at) and space.motion_valid(stop_at, out):
+                goal = list(stop_at)
+                break
+        self.write("goal", goal)
         return Status.SUCCESS
 
 
@@ -205,7 +224,7 @@ class DetectCollision(Leaf):
 
 
 class RecoverArgs(LeafArgs):
-    back_up: float = arg(0.2, unit="m", description="how far to back up", gt=0)
+    back_up: float = arg(0.2, unit="m", description="how far to back up (0: only turn)", ge=0)
     speed: float = arg(0.15, unit="m/s", description="backing and turning speed", gt=0)
 
 
@@ -316,3 +335,31 @@ class FollowWallMapped(FollowWall):
         half = robot_profile(self.ctx).footprint_side / 2
         grid = robot_map(self.ctx).grid
         return float(grid.clearance(x - half * math.sin(th), y + half * math.cos(th)))
+
+
+class AwayArgs(LeafArgs):
+    radius: float = arg(0.6, unit="m", description="blocks this near the construction site belong to a tower", gt=0)
+
+
+@register
+class BlockAwayFromSite(Leaf):
+    """Succeed when the block in view stands away from the construction site (fail when it is part of
+    a tower already built there, which must not be collected again)."""
+
+    kind = "BlockAwayFromSite"
+    Args = AwayArgs
+    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        if pose is None:
+            return Status.SUCCESS
+        camera = robot_profile(self.ctx).camera
+        x, y, th = pose
+        cx, cy = x + camera.x * math.cos(th), y + camera.x * math.sin(th)
+        a = th + self.read("block_bearing")
+        d = self.read("block_distance")
+        bx, by = cx + d * math.cos(a), cy + d * math.sin(a)
+        sx, sy = construction_site(cspace(self.ctx), [(s.x, s.y) for s in self.ctx.prior_map.sites])
+        return Status.SUCCESS if math.hypot(bx - sx, by - sy) > self.args.radius else Status.FAILURE

@@ -134,7 +134,8 @@ class PlannerConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     algorithm: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = "rrt"
-    time_budget_s: float = Field(0.5, gt=0, description="OMPL's time to solve")
+    time_budget_s: float = Field(0.5, gt=0, description="a backstop: planning stops at five times this")
+    iterations: int = Field(20000, ge=1, description="OMPL planner iterations (counted, so plans repeat)")
     goal_tolerance_m: float = Field(0.05, gt=0)
     check_step_m: float = Field(0.025, gt=0, description="OMPL's motion checking step; under the C-space margin")
     simplify: bool = True
@@ -206,12 +207,18 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
     reason = "no path within the time budget"
+    budget = [int(config.iterations)]
+
+    def out_of_iterations() -> bool:
+        # counted, not timed, so that a plan is the same on any machine; wall time only as a backstop
+        budget[0] -= 1
+        return budget[0] < 0 or time.perf_counter() - t0 > 5 * config.time_budget_s
+
     for _attempt in range(5):  # OMPL checks motions at steps; a path the dense check refuses is solved again
-        remaining = config.time_budget_s - (time.perf_counter() - t0)
-        if remaining <= 0:
+        if budget[0] < 0:
             break
         setup.clear()
-        solved = setup.solve(remaining)
+        solved = setup.solve(ob.PlannerTerminationCondition(out_of_iterations))
         if not solved or not setup.haveExactSolutionPath():
             reason = "no path within the time budget"
             break

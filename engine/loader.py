@@ -239,7 +239,7 @@ class _Loader:
             return None
         top = self.validate(MissionFile, data, "the mission") or {}
         self.load_profile(data, top)
-        self.declare_keys(data.get("blackboard"), top.get("blackboard") or {}, self.display)
+        self.declare_keys(data.get("blackboard"), self.key_specs(data, top), self.display)
         self.declare_params(data, top.get("params") or {})
         self.add_subtrees(data, top.get("subtrees") or {}, self.display)
         self.include(data, top.get("include") or [], self.path)
@@ -266,6 +266,19 @@ class _Loader:
             fallback=fallback,
             files=self.files,
         )
+
+    def key_specs(self, data: LMap, top: dict) -> dict[str, KeySpec]:
+        """The blackboard declarations; when the section as a whole failed to validate, the keys that
+        are fine on their own, so that one bad entry does not make every use of the others an error."""
+        if "blackboard" in top or not isinstance(data.get("blackboard"), dict):
+            return top.get("blackboard") or {}
+        specs = {}
+        for name, raw in data["blackboard"].items():
+            try:
+                specs[name] = KeySpec.model_validate(raw)
+            except ValidationError:
+                pass  # already reported with the section
+        return specs
 
     def load_profile(self, data: LMap, top: dict) -> None:
         name = self.robot_override or top.get("robot") or "rss2015"

@@ -85,7 +85,7 @@ def test_render_rejects_an_unknown_format(tmp_path):
 
 def test_run_the_bundled_example_and_read_its_trace(tmp_path):
     trace = tmp_path / "patrol.mcap"
-    result = runner.invoke(app, ["run", "--trace", str(trace), "--json", "-q"])
+    result = runner.invoke(app, ["run", str(PATROL), "--hal", "clock", "--trace", str(trace), "--json", "-q"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["success"] is True and summary["final_mission"] == "patrol"

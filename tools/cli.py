@@ -192,12 +192,15 @@ def run(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
 ) -> None:
-    """Run a mission. Exit 0 when it succeeded, 1 when not, 2 on bad input, 130/143 on a signal."""
+    """Run a mission. Exit 0 when it succeeded, 1 when not, 2 on bad input, 130/143 on a signal.
+
+    On the simulated robot success is the challenge's: a standing tower of six blocks within 0.3 m
+    of the construction site when the run ends. Elsewhere it is the mission's root succeeding."""
     from ..engine.loader import load_mission, parse_overrides
     from ..engine.runner import Engine
     from ..engine.trace import Trace
 
-    path = start or mission or bundled_mission("examples/patrol.yaml")
+    path = start or mission or bundled_mission("primary.yaml")
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
         backend = _make_hal(hal, loaded, map_file, seed, faults, realtime)
@@ -226,16 +229,37 @@ def run(
         "seed": seed,
         "trace": str(trace_path) if trace_path else None,
     }
+    if backend.world is not None:  # the simulator's score: what stands where
+        from ..sim.scoring import score
+
+        result_score = score(backend.world)
+        summary["towers"] = [
+            {"x": t.x, "y": t.y, "blocks": t.blocks, "distance_to_site_m": t.distance_to_site_m}
+            for t in result_score.towers
+        ]
+        summary["blocks_placed"] = result_score.blocks_placed
+        summary["blocks_collected"] = result_score.blocks_placed + result_score.blocks_held
+        # the challenge's success: a standing tower of six within 0.3 m of the site when the round ends
+        summary["success"] = any(t.blocks >= 6 and t.distance_to_site_m <= 0.3 for t in result_score.towers)
+    succeeded = bool(summary["success"])
     if as_json:
         print(json.dumps(summary))
     else:
-        colour = "green" if result.succeeded else "red"
+        colour = "green" if succeeded else "red"
         out.print(f"[{colour}]{result.outcome}[/]: {result.reason}", highlight=False)
         out.print(
             f"  mission {result.mission}, {result.ticks} ticks, {result.time_s:.1f} s"
             + (f", switched to the fallback at {result.switched_at_s:.1f} s" if result.switched_at_s else ""),
             highlight=False,
         )
+        for tower in summary.get("towers", []):
+            out.print(
+                f"  tower of {tower['blocks']} at ({tower['x']:.2f}, {tower['y']:.2f}), "
+                f"{tower['distance_to_site_m']:.2f} m from the site",
+                highlight=False,
+            )
+        if "blocks_collected" in summary:
+            out.print(f"  blocks collected {summary['blocks_collected']}", highlight=False)
         if trace_path:
             out.print(f"  trace {trace_path}", highlight=False)
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):

@@ -1,0 +1,102 @@
+# The design document's first implementation: localization every tick; RRT exploration with goal
+# dispersion; block collection the moment a block is seen; shelter construction at six blocks (and
+# whatever the hopper holds when the round's deploy time comes); the collision state from any task;
+# mapping of unknown walls. After a release it goes back to exploring and collecting.
+mission: primary
+description: Explore with RRT on a localized robot, collect blocks on sight, build a 3x2 tower at the site.
+robot: rss2015
+round: {duration_s: 600, deploy_before_end_s: 60}
+
+params:
+  blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
+
+include: [shared/collect.yaml]
+
+blackboard:
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  mapped_walls: {type: int, default: 0}
+  collect_after_s: {type: float, default: 0.0, description: "after a failed collection, explore until then"}
+
+tree:
+  parallel:
+    name: primary
+    policy: selected
+    selected: [tasks]
+    children:
+      - repeat:
+          name: localization and mapping
+          child:
+            sequence:
+              memory: false
+              children:
+                - Localize: {particles: 800}
+                - selector:
+                    children:
+                      - MapUnknownObstacles
+                      - succeed
+      - repeat:
+          name: tasks
+          child:
+            selector:
+              name: choose a task
+              children:
+                - sequence:
+                    name: deploy time
+                    children:
+                      - condition: deploy_due and blocks_stored > 0
+                      - subtree: shelter construction
+                - sequence:
+                    name: construct
+                    children:
+                      - condition: blocks_stored >= params.blocks_per_tower
+                      - subtree: shelter construction
+                - sequence:
+                    name: collect
+                    children:
+                      - condition: not deploy_due and round_elapsed_s >= collect_after_s
+                      - DetectBlocks
+                      - BlockAwayFromSite  # not the tower already standing at the site
+                      - selector:
+                          memory: true  # a collection once started finishes, or gives up
+                          children:
+                            - subtree: block collection
+                            - sequence:
+                                name: give this block a rest
+                                children:
+                                  - set: {collect_after_s: {expr: round_elapsed_s + 12}}
+                                  - MoveArm: {pose: stow}
+                                  - fail
+                - sequence:
+                    name: explore
+                    children:
+                      - ChooseExplorationGoal
+                      - retry:
+                          attempts: 3
+                          child:
+                            selector:
+                              memory: true
+                              children:
+                                - sequence:
+                                    name: plan and follow
+                                    memory: false
+                                    children:
+                                      - inverter: {child: DetectCollision}
+                                      - sequence:
+                                          children:
+                                            - PlanPath: {planner: rrt}
+                                            - FollowPath: {max_speed: 0.3}
+                                - sequence:
+                                    name: recover
+                                    children:
+                                      - selector:
+                                          children:
+                                            - sequence:  # after a bump: back up, turn, re-localize
+                                                children:
+                                                  - condition: collision
+                                                  - subtree: collision state
+                                            - RecoverFromCollision: {back_up: 0.0}  # else turn only
+                                      - fail
+                - succeed

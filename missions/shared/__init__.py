@@ -1,0 +1,1 @@
+"""Shared subtrees that missions include (YAML package data)."""
