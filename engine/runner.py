@@ -49,6 +49,7 @@ class Engine:
         seed: int = 0,
         duration_s: float | None = None,
         prior_map: Any = None,
+        on_tick: Any = None,
     ):
         if rate_hz <= 0:
             raise ValueError("the tick rate must be positive")
@@ -58,6 +59,7 @@ class Engine:
         self.period = 1.0 / rate_hz
         self.rng = np.random.default_rng(seed)
         self.prior_map = prior_map
+        self.on_tick = on_tick  # called as on_tick(engine) after every tick: for observers (scoring, metrics)
         self.duration = duration_s if duration_s is not None else mission.round.duration_s
         self._stop_reason: str | None = None
         self.mission = mission
@@ -128,6 +130,8 @@ class Engine:
                 self.built.root.tick_once()
                 if self.trace is not None:
                     self.trace.tick(elapsed, tick, self.built, self.board.take_changes(), self.board.decls)
+                if self.on_tick is not None:
+                    self.on_tick(self)
                 status = self.built.root.status
                 fb = self.mission.fallback
                 if fb is not None and self._should_switch(fb, status, values):

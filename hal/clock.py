@@ -22,6 +22,11 @@ class SimClock:
     def __init__(self, start: float = 0.0, advance: Callable[[float], None] | None = None):
         self._t = start
         self._advance = advance
+        self._wall_start: float | None = None
+
+    def pace_to_wall(self) -> None:
+        """From now on, also wait in real time: the simulation runs no faster than the wall clock."""
+        self._wall_start = time.monotonic() - self._t
 
     def now(self) -> float:
         return self._t
@@ -32,6 +37,10 @@ class SimClock:
         if self._advance is not None:
             self._advance(t)
         self._t = t
+        if self._wall_start is not None:
+            delay = self._wall_start + t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
 
 
 class WallClock:

@@ -21,7 +21,7 @@ def test_the_primary_mission_explores_and_collects_for_a_whole_round(tmp_path):
     every arena is issue 6's target, not yet reached on every seed."""
     import json
 
-    result = CliRunner().invoke(app, ["run", "--json", "-q", "--trace", str(tmp_path / "primary.mcap")])
+    result = CliRunner().invoke(app, ["sim", "--json", "-q", "--trace", str(tmp_path / "primary.mcap")])
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert result.exit_code in (0, 1), result.output
     assert summary["outcome"] == "round_end"  # it keeps collecting all round, as the document does
@@ -74,3 +74,30 @@ tree:
     towers = score(hal.world).towers
     assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
     assert towers[0].distance_to_site_m <= 0.3
+
+
+def test_sim_prints_the_summary_the_batch_tools_read():
+    import json
+    import time
+
+    start = time.perf_counter()
+    result = CliRunner().invoke(
+        app, ["sim", "--duration", "3", "--realtime", "--no-trace", "--json", "-q", "--seed", "4"]
+    )
+    assert time.perf_counter() - start >= 2.5  # paced to the wall clock
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert result.exit_code == 1  # no tower in three seconds
+    assert {
+        "success",
+        "blocks_collected",
+        "towers",
+        "time_s",
+        "fallback_switch_s",
+        "localization_rmse_m",
+        "seed",
+        "map",
+        "mission",
+    } <= set(summary)
+    assert summary["seed"] == 4 and summary["time_s"] == 3.0 and summary["localization_rmse_m"] < 0.05
+    bad = CliRunner().invoke(app, ["sim", "--faults", "sonar_dropuot=0.2"])
+    assert bad.exit_code == 2 and "did you mean 'sonar_dropout'" in bad.stderr

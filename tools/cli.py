@@ -11,6 +11,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -169,9 +170,12 @@ def render(
         err.print(f"wrote {output}", highlight=False)
 
 
+RunOption = Annotated[bool, typer.Option("--json", help="print the result as one JSON object")]
+
+
 @app.command()
 def run(
-    mission: Annotated[Path | None, typer.Argument(help="mission file (default: the bundled example)")] = None,
+    mission: Annotated[Path | None, typer.Argument(help="mission file (default: the bundled primary mission)")] = None,
     start: Annotated[
         Path | None, typer.Option("--mission", help="the mission file to start from (same as MISSION)")
     ] = None,
@@ -182,13 +186,13 @@ def run(
         Path | None, typer.Option("--map", help="arena for --hal sim (default: the bundled one)")
     ] = None,
     faults: Annotated[str | None, typer.Option(help="sim faults, e.g. sonar_dropout=0.2,kidnap_at_s=120")] = None,
-    realtime: Annotated[bool, typer.Option(help="tick on the wall clock instead of simulated time")] = False,
+    realtime: Annotated[bool, typer.Option(help="pace the run to the wall clock")] = False,
     seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
     duration: Annotated[float | None, typer.Option(help="round length in seconds (default: the mission's)")] = None,
     rate: Annotated[float, typer.Option(help="tick rate in Hz")] = 10.0,
     trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
     no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
+    as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
 ) -> None:
@@ -196,11 +200,53 @@ def run(
 
     On the simulated robot success is the challenge's: a standing tower of six blocks within 0.3 m
     of the construction site when the run ends. Elsewhere it is the mission's root succeeding."""
+    _execute(
+        start or mission,
+        hal,
+        map_file,
+        faults,
+        realtime,
+        seed,
+        duration,
+        rate,
+        trace,
+        no_trace,
+        as_json,
+        quiet,
+        overrides,
+    )
+
+
+@app.command()
+def sim(
+    mission: Annotated[Path | None, typer.Argument(help="mission file (default: the bundled primary mission)")] = None,
+    map_file: Annotated[Path | None, typer.Option("--map", help="arena (default: the bundled one)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
+    duration: Annotated[float | None, typer.Option(help="round length in seconds (default: the mission's)")] = None,
+    faults: Annotated[str | None, typer.Option(help="faults, e.g. sonar_dropout=0.2,kidnap_at_s=120")] = None,
+    trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
+    no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
+    realtime: Annotated[bool, typer.Option(help="pace the simulation to the wall clock")] = False,
+    as_json: RunOption = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
+    overrides: SetOption = None,
+) -> None:
+    """One full round in the headless simulation: blocks collected, towers and their distance from
+    the site, time used, the fallback switch, localization error against the truth. Exit 0 when a
+    standing tower of six stands within 0.3 m of the site, 1 when not, 2 on bad input."""
+    _execute(
+        mission, "sim", map_file, faults, realtime, seed, duration, 10.0, trace, no_trace, as_json, quiet, overrides
+    )
+
+
+def _execute(
+    mission, hal, map_file, faults, realtime, seed, duration, rate, trace, no_trace, as_json, quiet, overrides
+) -> None:
     from ..engine.loader import load_mission, parse_overrides
     from ..engine.runner import Engine
     from ..engine.trace import Trace
 
-    path = start or mission or bundled_mission("primary.yaml")
+    path = mission or bundled_mission("primary.yaml")
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
         backend = _make_hal(hal, loaded, map_file, seed, faults, realtime)
@@ -213,8 +259,26 @@ def run(
     if not no_trace:
         trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
         recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal})
-    prior = backend.world.arena.prior() if backend.world is not None else None
-    engine = Engine(loaded, backend, recorder, rate_hz=rate, seed=seed, duration_s=duration, prior_map=prior)
+    world = backend.world
+    errors: list[float] = []
+
+    def localization_error(engine) -> None:  # the estimate against the simulator's truth, every tick
+        pose = engine.board.values.get("pose") if engine.board is not None else None
+        if world is not None and pose is not None:
+            x, y, _ = world.pose
+            errors.append((pose[0] - x) ** 2 + (pose[1] - y) ** 2)
+
+    prior = world.arena.prior() if world is not None else None
+    engine = Engine(
+        loaded,
+        backend,
+        recorder,
+        rate_hz=rate,
+        seed=seed,
+        duration_s=duration,
+        prior_map=prior,
+        on_tick=localization_error,
+    )
     with engine.signals():
         result = engine.run()
     summary = {
@@ -227,18 +291,20 @@ def run(
         "time_s": round(result.time_s, 3),
         "fallback_switch_s": result.switched_at_s,
         "seed": seed,
+        "map": str(map_file) if map_file else "bundled:default",
         "trace": str(trace_path) if trace_path else None,
     }
-    if backend.world is not None:  # the simulator's score: what stands where
+    if world is not None:  # the simulator's score: what stands where
         from ..sim.scoring import score
 
-        result_score = score(backend.world)
+        result_score = score(world)
         summary["towers"] = [
             {"x": t.x, "y": t.y, "blocks": t.blocks, "distance_to_site_m": t.distance_to_site_m}
             for t in result_score.towers
         ]
         summary["blocks_placed"] = result_score.blocks_placed
         summary["blocks_collected"] = result_score.blocks_placed + result_score.blocks_held
+        summary["localization_rmse_m"] = round(float(np.sqrt(np.mean(errors))), 4) if errors else None
         # the challenge's success: a standing tower of six within 0.3 m of the site when the round ends
         summary["success"] = any(t.blocks >= 6 and t.distance_to_site_m <= 0.3 for t in result_score.towers)
     succeeded = bool(summary["success"])
@@ -246,7 +312,10 @@ def run(
         print(json.dumps(summary))
     else:
         colour = "green" if succeeded else "red"
-        out.print(f"[{colour}]{result.outcome}[/]: {result.reason}", highlight=False)
+        out.print(
+            f"[{colour}]{'success' if succeeded else 'no success'}[/] ({result.outcome}: {result.reason})",
+            highlight=False,
+        )
         out.print(
             f"  mission {result.mission}, {result.ticks} ticks, {result.time_s:.1f} s"
             + (f", switched to the fallback at {result.switched_at_s:.1f} s" if result.switched_at_s else ""),
@@ -260,11 +329,13 @@ def run(
             )
         if "blocks_collected" in summary:
             out.print(f"  blocks collected {summary['blocks_collected']}", highlight=False)
+        if summary.get("localization_rmse_m") is not None:
+            out.print(f"  localization error (RMS) {summary['localization_rmse_m'] * 100:.1f} cm", highlight=False)
         if trace_path:
             out.print(f"  trace {trace_path}", highlight=False)
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
         raise typer.Exit(128 + getattr(signal, result.reason).value)
-    raise typer.Exit(0 if result.succeeded else 1)
+    raise typer.Exit(0 if succeeded else 1)
 
 
 def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool):
@@ -278,12 +349,11 @@ def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str 
         from ..maps.io import load_map
         from ..sim.faults import Faults
 
-        if realtime:
-            raise UserError.single(
-                "--realtime", "bad-option", "--realtime is for --hal clock; the sim runs on its own clock"
-            )
         arena, _ = load_map(map_file)
-        return make_sim_hal(arena, mission.robot, seed, Faults.parse(faults))
+        backend = make_sim_hal(arena, mission.robot, seed, Faults.parse(faults))
+        if realtime:
+            backend.clock.pace_to_wall()
+        return backend
     raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, clock")
 
 

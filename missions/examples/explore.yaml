@@ -56,7 +56,7 @@ tree:
           times: ${params.goals}
           child:
             retry:
-              attempts: 3
+              attempts: 5
               child:
                 sequence:
                   name: go to a new goal
@@ -81,7 +81,13 @@ tree:
                               - sequence:
                                   name: recover  # after a bump, a stray, a blocked way or a failed plan
                                   children:
-                                    - subtree: collision state
+                                    - selector:
+                                        children:
+                                          - sequence:  # after a bump: back up, turn, re-localize
+                                              children:
+                                                - condition: collision
+                                                - subtree: collision state
+                                          - RecoverFromCollision: {back_up: 0.0}  # else turn only
                                     - fail
                     - set: {goals_reached: {expr: goals_reached + 1}}
                     - log: "goal {goals_reached} reached"
