@@ -12,6 +12,11 @@ params:
 
 include: [shared/collect.yaml]
 
+fallback:
+  mission: fallback.yaml
+  when: localization_lost_s > 15  # lost for long: the reflexive second implementation takes over
+  on_failure: true
+
 blackboard:
   pose_cov: {type: list}
   lost: {type: bool}

@@ -11,7 +11,8 @@ ROOT = Path(__file__).parent.parent
 
 
 def test_every_bundled_mission_validates():
-    for path in [ROOT / "missions" / "primary.yaml", *sorted((ROOT / "missions" / "examples").glob("*.yaml"))]:
+    missions = [ROOT / "missions" / "primary.yaml", ROOT / "missions" / "fallback.yaml"]
+    for path in [*missions, *sorted((ROOT / "missions" / "examples").glob("*.yaml"))]:
         load_mission(path)
 
 
@@ -101,3 +102,30 @@ def test_sim_prints_the_summary_the_batch_tools_read():
     assert summary["seed"] == 4 and summary["time_s"] == 3.0 and summary["localization_rmse_m"] < 0.05
     bad = CliRunner().invoke(app, ["sim", "--faults", "sonar_dropuot=0.2"])
     assert bad.exit_code == 2 and "did you mean 'sonar_dropout'" in bad.stderr
+
+
+def test_the_fallback_mission_follows_walls_without_errors(tmp_path):
+    from shelterbot.engine.runner import Engine
+    from shelterbot.engine.trace import Trace, read_trace
+    from shelterbot.hal.sim import make_sim_hal
+    from shelterbot.maps.io import load_map
+
+    mission = load_mission(ROOT / "missions" / "fallback.yaml")
+    arena, _ = load_map()
+    hal = make_sim_hal(arena.model_copy(update={"blocks": []}), mission.robot, 0)
+    engine = Engine(mission, hal, Trace(tmp_path / "fallback.mcap"), seed=0, prior_map=arena.prior(), duration_s=60)
+    assert engine.run().outcome == "round_end"
+    trace = read_trace(tmp_path / "fallback.mcap")
+    states = {
+        m["values"]["wall_state"] for _, m in trace.topic("/shelterbot/blackboard") if "wall_state" in m["values"]
+    }
+    assert "align with wall" in states
+    assert not [m for _, m in trace.topic("/log") if m["level"] >= 4]  # no leaf raised
+
+
+def test_the_primary_switches_to_the_fallback_when_lost_for_long():
+    mission = load_mission(ROOT / "missions" / "primary.yaml")
+    assert mission.fallback is not None and mission.fallback.mission.name == "fallback"
+    assert mission.fallback.when({"localization_lost_s": 16.0}) and not mission.fallback.when(
+        {"localization_lost_s": 3.0}
+    )
