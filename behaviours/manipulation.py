@@ -23,6 +23,11 @@ POSES = {
 SETTLE_US = 25.0  # servo read-back this close to the command counts as arrived
 
 
+def pose_target(arm, name: str) -> tuple[float, float]:
+    """The gripper tip's target (x forward, z up, robot frame) for a named pose."""
+    return (arm.funnel_x, arm.funnel_z) if name == "funnel" else POSES[name]
+
+
 class ArmPoseArgs(LeafArgs):
     pose: Literal["ready", "carry", "stow", "funnel"] = arg("ready", description="where to put the gripper")
     gripper: Literal["open", "closed", "keep"] = arg("keep", description="the gripper at that pose")
@@ -41,7 +46,7 @@ class MoveArm(Leaf):
 
     def start(self) -> None:
         arm = robot_profile(self.ctx).arm
-        x, z = (arm.funnel_x, arm.funnel_z) if self.args.pose == "funnel" else POSES[self.args.pose]
+        x, z = pose_target(arm, self.args.pose)
         self.pulses = reach(arm, x, z)
         device = self.ctx.hal.devices["arm"]
         current = device.read().gripper_us
@@ -160,7 +165,7 @@ class GraspBlock(Leaf):
         self._command("ready", self.arm.gripper_closed_us)
 
     def _command(self, pose: str, gripper_us: float) -> None:
-        x, z = (self.arm.funnel_x, self.arm.funnel_z) if pose == "funnel" else POSES[pose]
+        x, z = pose_target(self.arm, pose)
         p = reach(self.arm, x, z)
         self.target = (p.shoulder_us, p.elbow_us, gripper_us)
         self.ctx.hal.devices["arm"].command(*self.target)

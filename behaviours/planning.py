@@ -32,17 +32,17 @@ class CSpace:
 
     def __init__(self, grid: OccupancyGrid, side: float, margin: float = 0.03):
         self.grid = grid
-        self.half = side / 2 + margin
-        self.inner = self.half
-        self.outer = self.half * math.sqrt(2)
-        n = max(2, math.ceil(2 * self.half / (grid.resolution * 0.75)))
-        t = np.linspace(-self.half, self.half, n)
+        half = side / 2 + margin
+        self.inner = half  # inscribed radius of the grown square
+        self.outer = half * math.sqrt(2)  # circumscribed
+        n = max(2, math.ceil(2 * half / (grid.resolution * 0.75)))
+        t = np.linspace(-half, half, n)
         edge = np.concatenate(
             [
-                np.column_stack([t, np.full(n, self.half)]),
-                np.column_stack([t, np.full(n, -self.half)]),
-                np.column_stack([np.full(n, self.half), t]),
-                np.column_stack([np.full(n, -self.half), t]),
+                np.column_stack([t, np.full(n, half)]),
+                np.column_stack([t, np.full(n, -half)]),
+                np.column_stack([np.full(n, half), t]),
+                np.column_stack([np.full(n, -half), t]),
             ]
         )
         self.outline = edge  # footprint outline in the robot frame
@@ -360,9 +360,8 @@ def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> 
 
     t0 = time.perf_counter()
     r = config.bfs_resolution_m
-    grids = [free_cells(cspace, r, k * math.pi / 16)[0] for k in range(8)]  # every 11.25 degrees up to 90
-    _, x0, y0 = free_cells(cspace, r, 0.0)
-    valid = np.stack(grids)
+    x0, y0 = cspace.grid.x0, cspace.grid.y0
+    valid = np.stack([free_cells(cspace, r, k * math.pi / 16)[0] for k in range(8)])  # every 11.25 deg to 90
     rows, cols = valid.shape[1:]
 
     def cell(p):

@@ -89,7 +89,7 @@ class SimCamera:
         )
 
 
-class SimArm:
+class SimArmDevice:
     def __init__(self, world: SimWorld):
         self.world = world
 
@@ -149,7 +149,7 @@ def make_sim_hal(
     if profile.camera is not None:
         devices["camera"] = SimCamera(world, *(camera_size or (None, None)))
     if profile.arm is not None:
-        devices["arm"] = SimArm(world)
+        devices["arm"] = SimArmDevice(world)
     if profile.hopper is not None:
         devices["hopper"] = SimHopper(world)
     if profile.channel is not None:
