@@ -111,11 +111,19 @@ class StallDetector:
 
     min_command: float = 0.05  # m/s commanded
     max_motion: float = 0.01  # m/s measured
+    min_turn_command: float = 0.3  # rad/s commanded, turning on the spot
+    max_turn_motion: float = 0.05  # rad/s measured
     after_s: float = 0.6
     _since: float | None = None
 
-    def update(self, t: float, commanded: float, measured: float) -> bool:
-        if abs(commanded) > self.min_command and abs(measured) < self.max_motion:
+    def update(
+        self, t: float, commanded: float, measured: float, commanded_turn: float = 0.0, measured_turn: float = 0.0
+    ) -> bool:
+        """True once the base has been driven (forward, or turning: a square base's corner can catch
+        a wall mid-turn) without moving for `after_s`."""
+        pinned = abs(commanded) > self.min_command and abs(measured) < self.max_motion
+        pinned_turning = abs(commanded_turn) > self.min_turn_command and abs(measured_turn) < self.max_turn_motion
+        if pinned or pinned_turning:
             self._since = t if self._since is None else self._since
             return t - self._since >= self.after_s
         self._since = None

@@ -32,16 +32,22 @@ def _distance_to_line(point: np.ndarray, centre: np.ndarray, direction: np.ndarr
 
 
 def fit_segments(
-    points: np.ndarray, tolerance: float = 0.04, min_points: int = 3
+    points: np.ndarray, tolerance: float = 0.04, min_points: int = 3, max_gap: float = 0.15
 ) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     """Segments (end points) fitted to an ordered run of 2-D points, breaking where a point leaves
-    the current line by more than `tolerance` (metres)."""
+    the current line by more than `tolerance` (metres) or lies more than `max_gap` from the point
+    before it (a jump in depth is another object, however well it happens to line up)."""
     segments = []
     start = 0
     n = len(points)
+    gaps = np.hypot(*np.diff(points, axis=0).T) if n > 1 else np.zeros(0)
     while start < n:
-        end = start + 2
-        while end < n:
+        end = start + 1
+        while end < n and end - start < 2 and gaps[end - 1] <= max_gap:
+            end += 1
+        while end - start >= 2 and end < n:
+            if gaps[end - 1] > max_gap:
+                break
             centre, direction = _fit(points[start:end])
             if _distance_to_line(points[end], centre, direction) > tolerance:
                 break
@@ -54,6 +60,13 @@ def fit_segments(
             segments.append(((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))))
         start = end if len(run) >= min_points else start + 1
     return segments
+
+
+def _point_segment_distance(p, a, b) -> float:
+    ax, ay, bx, by = a[0], a[1], b[0], b[1]
+    dx, dy = bx - ax, by - ay
+    t = 0.0 if dx == dy == 0 else max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(p[0] - ax - t * dx, p[1] - ay - t * dy)
 
 
 def segment_polygon(a, b, thickness: float = WALL_THICKNESS_M) -> list[tuple[float, float]]:
@@ -92,9 +105,14 @@ class RobotMap:
     def _rebuild(self) -> None:
         self.grid = self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments] + self.extra)
 
-    def add_points(self, points: np.ndarray, tolerance: float = 0.04) -> list:
-        """Fit segments to world points seen along a depth row; add the new ones. Returns them."""
-        added = [s for s in fit_segments(points, tolerance) if self.is_new(*s)]
+    def add_points(self, points: np.ndarray, tolerance: float = 0.04, keep_clear=None) -> list:
+        """Fit segments to world points seen along a depth row; add the new ones. Returns them.
+        keep_clear = (x, y, r): the robot stands there, so no wall passes within r of it."""
+        added = [
+            s
+            for s in fit_segments(points, tolerance)
+            if self.is_new(*s) and (keep_clear is None or _point_segment_distance(keep_clear[:2], *s) > keep_clear[2])
+        ]
         if added:
             self.segments.extend(added)
             self._rebuild()

@@ -9,7 +9,16 @@ from typing import Literal
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
 from .perception import robot_map, robot_profile
-from .planning import CSpace, PlannerConfig, construction_site, exploration_goal, plan
+from .planning import (
+    CSpace,
+    PlannerConfig,
+    construction_site,
+    deploy_stops,
+    exploration_goal,
+    in_mask,
+    plan,
+    reachable_cells,
+)
 from .sensing import wheel_travel
 
 
@@ -23,15 +32,22 @@ def cspace(ctx: RunContext) -> CSpace:
     return cached
 
 
+def reachable(ctx: RunContext, pose) -> object:
+    """The cells the planner can drive to from `pose` in the robot's map (2 cm grid)."""
+    return reachable_cells(cspace(ctx), tuple(pose))
+
+
 def drive(ctx: RunContext, forward: float, turn: float) -> None:
     d = robot_profile(ctx).drive
     ctx.hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
     ctx.services["commanded_forward"] = forward
+    ctx.services["commanded_turn"] = turn
 
 
 def stop(ctx: RunContext) -> None:
     ctx.hal.devices["drive"].stop()
     ctx.services["commanded_forward"] = 0.0
+    ctx.services["commanded_turn"] = 0.0
 
 
 @register
@@ -47,7 +63,8 @@ class ChooseExplorationGoal(Leaf):
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
         previous = self.ctx.services.setdefault("exploration_goals", [])
-        goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng)
+        start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
+        goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng, reachable(self.ctx, start))
         if goal is None:
             return Status.FAILURE
         previous.append((goal[0], goal[1]))
@@ -71,23 +88,21 @@ class ChooseSite(Leaf):
 
     def step(self) -> Status:
         sites = [(s.x, s.y) for s in self.ctx.prior_map.sites]
-        x, y = construction_site(cspace(self.ctx), sites)
+        space = cspace(self.ctx)
+        x, y = construction_site(space, sites)
         pose = self.read("pose") or [x, y, 0.0]
         approach = math.atan2(y - pose[1], x - pose[0])
         # Stop past the site by the hopper's offset, so that the hopper (behind the base) is over it,
-        # facing a way with room to drive out and leave the tower: of 16 headings, the one nearest the
-        # approach for which the stop and the drive-out are both free.
+        # facing a way with room to drive out and leave the tower; of those the planner can reach,
+        # the nearest the site, then the nearest the approach heading.
         profile = robot_profile(self.ctx)
         back = -profile.hopper.x if profile.hopper is not None else 0.0
-        space = cspace(self.ctx)
-        goal = [x, y, approach]
-        for k in sorted(range(16), key=lambda k: abs(math.remainder(k * math.pi / 8 - approach, 2 * math.pi))):
-            h = k * math.pi / 8
-            stop_at = (x + back * math.cos(h), y + back * math.sin(h), h)
-            out = (stop_at[0] + self.args.drive_out * math.cos(h), stop_at[1] + self.args.drive_out * math.sin(h), h)
-            if space.valid(*stop_at) and space.motion_valid(stop_at, out):
-                goal = list(stop_at)
-                break
+        stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach)
+        mask = reachable(self.ctx, pose)
+        goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
+        if goal is None:
+            goal = list(stops[0]) if stops else [x, y, approach]
+        goal = [float(v) for v in goal]
         self.write("goal", goal)
         return Status.SUCCESS
 
@@ -135,6 +150,47 @@ class PlanPath(Leaf):
         self.write("path", [[float(v) for v in p] for p in result.path])
         self.write("planner", result.planner)
         return Status.SUCCESS
+
+
+class TurnArgs(LeafArgs):
+    tolerance: float = arg(0.05, unit="rad", description="close enough to the goal's heading", gt=0)
+    max_rate: float = arg(1.0, unit="rad/s", description="fastest turn", gt=0)
+    timeout: float = arg(8.0, unit="s", description="give up after this long", gt=0)
+
+
+@register
+class TurnToGoal(Leaf):
+    """Turn on the spot to the goal's heading (a path ends at the goal's position, whatever way the
+    robot faces: a release needs the hopper, behind the base, over the site). Runs; succeeds when
+    facing it; fails after the timeout."""
+
+    kind = "TurnToGoal"
+    Args = TurnArgs
+    reads = {"pose": "pose", "goal": "pose"}
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        self.until = self.ctx.clock.now() + self.args.timeout
+
+    def step(self) -> Status:
+        pose, goal = self.read("pose"), self.read("goal")
+        if pose is None or goal is None:
+            return Status.FAILURE
+        error = math.remainder(goal[2] - pose[2], 2 * math.pi)
+        if abs(error) <= self.args.tolerance:
+            stop(self.ctx)
+            return Status.SUCCESS
+        if self.ctx.clock.now() > self.until:
+            stop(self.ctx)
+            return Status.FAILURE
+        rate = max(-self.args.max_rate, min(self.args.max_rate, 2.0 * error))
+        drive(self.ctx, 0.0, math.copysign(max(abs(rate), 0.25), rate))
+        return Status.RUNNING
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)
 
 
 class FollowArgs(LeafArgs):
@@ -213,11 +269,20 @@ class DetectCollision(Leaf):
         last = ctx.services.get("collision_encoders")
         ctx.services["collision_encoders"] = enc
         stall = ctx.services.setdefault("stall", StallDetector())
-        measured = 0.0
+        measured = measured_turn = 0.0
         if last is not None and enc.t > last.t:
-            dl, dr = wheel_travel(last, enc, robot_profile(ctx))
+            profile = robot_profile(ctx)
+            dl, dr = wheel_travel(last, enc, profile)
             measured = (dl + dr) / 2 / (enc.t - last.t)
-        stalled = stall.update(enc.t, ctx.services.get("commanded_forward", 0.0), measured)
+            measured_turn = (dr - dl) / profile.drive.wheel_base / (enc.t - last.t)
+        services = ctx.services
+        stalled = stall.update(
+            enc.t,
+            services.get("commanded_forward", 0.0),
+            measured,
+            services.get("commanded_turn", 0.0),
+            measured_turn,
+        )
         hit = bump.any_front or stalled
         self.write("collision", hit)
         return Status.SUCCESS if hit else Status.FAILURE

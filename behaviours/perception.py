@@ -219,6 +219,7 @@ class MapArgs(LeafArgs):
     intervals: int = arg(24, description="points along the depth row to fit lines to", ge=4, le=160)
     tolerance: float = arg(0.04, unit="m", description="how far a point may lie off the current line", gt=0)
     min_distance: float = arg(0.15, unit="m", description="new walls must be this far from known ones", gt=0)
+    max_range: float = arg(2.5, unit="m", description="depth readings farther than this are not mapped", gt=0)
 
 
 @register
@@ -249,8 +250,14 @@ class MapUnknownObstacles(Leaf):
         spec = frame.spec
         cx, cy = x + math.cos(th) * spec.x - math.sin(th) * spec.y, y + math.sin(th) * spec.x + math.cos(th) * spec.y
         pts = np.array(
-            [[cx + f.range * math.cos(th + f.bearing), cy + f.range * math.sin(th + f.bearing)] for f in fids]
+            [
+                [cx + f.range * math.cos(th + f.bearing), cy + f.range * math.sin(th + f.bearing)]
+                for f in fids
+                if f.range <= self.args.max_range
+            ]
         )
-        added = rmap.add_points(pts, self.args.tolerance)
+        if len(pts) < 3:
+            return Status.FAILURE
+        added = rmap.add_points(pts, self.args.tolerance, keep_clear=(x, y, robot_profile(self.ctx).footprint_side / 2))
         self.write("mapped_walls", len(rmap.segments))
         return Status.SUCCESS if added else Status.FAILURE

@@ -352,6 +352,54 @@ def free_cells(cspace: CSpace, resolution: float, theta: float = 0.0) -> tuple[n
     return free, g.x0, g.y0
 
 
+def heading_validity(cspace: CSpace, resolution: float) -> np.ndarray:
+    """valid[k, i, j]: the footprint fits at heading k * 11.25 degrees (the square repeats every 90)
+    in cell (i, j) of a `resolution` grid. Computed once per map and resolution, then kept."""
+    cache = cspace.__dict__.setdefault("_validity", {})
+    if resolution not in cache:
+        cache[resolution] = np.stack([free_cells(cspace, resolution, k * math.pi / 16)[0] for k in range(8)])
+    return cache[resolution]
+
+
+def nearest_valid(cspace: CSpace, pose: Pose, radius: float = 0.15) -> Pose | None:
+    """The nearest valid pose within `radius` of `pose` (any heading, the pose's own first), or None."""
+    headings = [
+        math.remainder(pose[2] + k * math.pi / 8, 2 * math.pi)
+        for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6, 7, -7, 8)
+    ]
+    for r in np.arange(0.0, radius + 1e-9, 0.02):
+        ring = (
+            [(0.0, 0.0)]
+            if r == 0
+            else [
+                (r * math.cos(a), r * math.sin(a))
+                for a in np.linspace(0, 2 * math.pi, max(8, int(2 * math.pi * r / 0.02)), endpoint=False)
+            ]
+        )
+        for dx, dy in ring:
+            for h in headings:
+                if cspace.valid(pose[0] + dx, pose[1] + dy, h):
+                    return (pose[0] + dx, pose[1] + dy, h)
+    return None
+
+
+def reachable_cells(cspace: CSpace, start: Pose, resolution: float = 0.02) -> np.ndarray:
+    """Cells of a `resolution` grid the robot can drive to from `start` (at some heading) with the
+    BFS planner's moves: where exploration and collection can hope to get."""
+    if not cspace.valid(*start):
+        start = nearest_valid(cspace, start) or start
+    valid = heading_validity(cspace, resolution).copy()
+    rows, cols = valid.shape[1:]
+    x0, y0 = cspace.grid.x0, cspace.grid.y0
+    si = int(np.clip((start[1] - y0) / resolution, 0, rows - 1))
+    sj = int(np.clip((start[0] - x0) / resolution, 0, cols - 1))
+    valid[:, si, sj] = True
+    start_dir = round((start[2] % (2 * math.pi)) / (math.pi / 4)) % 8
+    parent = np.empty(rows * cols * 8, np.int64)
+    _bfs(valid, si * cols + sj, start_dir, -1, parent)
+    return (parent.reshape(rows, cols, 8) != -2).any(axis=2)
+
+
 def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> PlanResult:
     """Breadth-first search over (cell, heading) states of a 2 cm grid: drive one cell on, or turn
     45 degrees on the spot where the footprint fits through the turn; then line-of-sight shortcuts
@@ -361,7 +409,7 @@ def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> 
     t0 = time.perf_counter()
     r = config.bfs_resolution_m
     x0, y0 = cspace.grid.x0, cspace.grid.y0
-    valid = np.stack([free_cells(cspace, r, k * math.pi / 16)[0] for k in range(8)])  # every 11.25 deg to 90
+    valid = heading_validity(cspace, r).copy()
     rows, cols = valid.shape[1:]
 
     def cell(p):
@@ -417,8 +465,14 @@ def _shortcut(cspace: CSpace, points: list[tuple[float, float]], start_theta: fl
 
 def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
     """Plan with the configured algorithm; fall back to BFS when RRT fails, times out or OMPL is missing."""
-    if not cspace.valid(*start):
-        return PlanResult(None, config.algorithm, 0.0, "the start pose collides")
+    if not cspace.valid(*start):  # inside the planner's margin (after a bump, a grasp by a wall)
+        free = nearest_valid(cspace, start)
+        if free is None:
+            return PlanResult(None, config.algorithm, 0.0, "the start pose collides")
+        result = plan(cspace, free, goal, config, seed)
+        if result.ok:  # first the short way out to the free pose, then the plan
+            result = PlanResult([tuple(start), *result.path], result.planner, result.seconds, result.reason)
+        return result
     if not cspace.valid(goal[0], goal[1], goal[2]) and not any(
         cspace.valid(goal[0], goal[1], a) for a in np.linspace(-math.pi, math.pi, 16, endpoint=False)
     ):
@@ -438,6 +492,7 @@ def exploration_goal(
     previous: list[tuple[float, float]],
     here: tuple[float, float],
     rng: np.random.Generator,
+    reachable: np.ndarray | None = None,
     samples: int = 300,
 ) -> Pose | None:
     """A free pose sufficiently far from every earlier goal: of random free samples, the one whose
@@ -445,7 +500,8 @@ def exploration_goal(
 
     The design document writes "minimizing the sum of ||G - P||", which would pull goals together;
     the sentence before asks for a goal "sufficiently far from the set of previous goal points".
-    This implements that spreading reading (see docs/planning.md)."""
+    This implements that spreading reading (see docs/planning.md). With `reachable` (a mask like
+    reachable_cells'), only goals the planner can get to are drawn."""
     g = cspace.grid
     rows, cols = g.shape
     xs = rng.uniform(g.x0, g.x0 + cols * g.resolution, samples)
@@ -454,12 +510,53 @@ def exploration_goal(
     poses = np.column_stack([xs, ys, th])
     # places the robot can turn round at: a goal is a place to go, not a pose to squeeze into
     poses = poses[g.clearance(poses[:, 0], poses[:, 1]) >= cspace.outer]
+    if reachable is not None:  # and ones the planner can get to from here
+        poses = poses[[in_mask(reachable, cspace, p[0], p[1]) for p in poses]]
     if not len(poses):
         return None
     anchors = np.array(previous or [here])
     nearest = np.min(np.hypot(poses[:, 0:1] - anchors[:, 0], poses[:, 1:2] - anchors[:, 1]), axis=1)
     best = poses[int(np.argmax(nearest))]
     return float(best[0]), float(best[1]), float(best[2])
+
+
+def deploy_stops(
+    cspace: CSpace,
+    site: tuple[float, float],
+    hopper_back: float,
+    drive_out: float,
+    approach: float = 0.0,
+    max_offset: float = 0.2,
+) -> list[Pose]:
+    """Poses to stop at for a release, best first: the hopper (`hopper_back` behind the centre) over
+    the site, or failing that as near it as the walls allow (up to `max_offset`: the challenge counts
+    a tower within 0.3 m), with the footprint free there and `drive_out` ahead for the release.
+    Among equally near ones, headings closest to `approach` come first."""
+    headings = sorted(
+        (k * math.pi / 8 for k in range(16)), key=lambda h: abs(math.remainder(h - approach, 2 * math.pi))
+    )
+    stops: list[Pose] = []
+    for offset in np.arange(0.0, max_offset + 1e-9, 0.05):
+        rings = (
+            [(0.0, 0.0)]
+            if offset == 0
+            else [(offset * math.cos(a), offset * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
+        )
+        for dx, dy in rings:
+            hx, hy = site[0] + dx, site[1] + dy
+            for h in headings:
+                stop = (hx + hopper_back * math.cos(h), hy + hopper_back * math.sin(h), h)
+                out = (stop[0] + drive_out * math.cos(h), stop[1] + drive_out * math.sin(h), h)
+                if cspace.valid(*stop) and cspace.motion_valid(stop, out):
+                    stops.append(stop)
+    return stops
+
+
+def in_mask(mask: np.ndarray, cspace: CSpace, x: float, y: float, resolution: float = 0.02) -> bool:
+    """Whether (x, y) falls in a cell set by `mask` (a grid like reachable_cells')."""
+    i = int((y - cspace.grid.y0) / resolution)
+    j = int((x - cspace.grid.x0) / resolution)
+    return 0 <= i < mask.shape[0] and 0 <= j < mask.shape[1] and bool(mask[i, j])
 
 
 def construction_site(cspace: CSpace, map_sites: list[tuple[float, float]]) -> tuple[float, float]:

@@ -62,16 +62,24 @@ def _reachable_mask(grid: OccupancyGrid, start: tuple[float, float]) -> np.ndarr
     return labels == labels[i, j]
 
 
-def reach_report(arena: ArenaMap) -> list[str]:
-    """What the robot cannot reach in the true world: an empty list when everything is reachable."""
+def reach_report(arena: ArenaMap, footprint_side: float = 0.378, hopper_offset: float = 0.235) -> list[str]:
+    """What the robot cannot reach in the true world: an empty list when everything is reachable.
+
+    Reachable means by the planner's own motion model (the BFS fallback's: drive along a heading,
+    turn on the spot where the square footprint, grown by the planner's margin, fits through the
+    turn), so an accepted arena is one the robot's planner can solve, not one a disc could."""
+    from ..behaviours.planning import CSpace, deploy_stops, in_mask, reachable_cells
+
     grid = OccupancyGrid.from_map(arena, include_hidden=True)
-    mask = _reachable_mask(grid, (arena.start.x, arena.start.y))
-    if mask is None:
+    space = CSpace(grid, footprint_side)
+    start = (arena.start.x, arena.start.y, arena.start.theta)
+    if not space.valid(*start):
         return ["the start pose is too close to a wall"]
+    mask = reachable_cells(space, start, grid.resolution)
     problems = []
-    for site in arena.sites:
-        i, j = grid.to_cell(site.x, site.y)
-        if not mask[i, j]:
+    for site in arena.sites:  # a stop with the hopper over the site (or within 0.2 m of it), free to drive out
+        stops = deploy_stops(space, (site.x, site.y), hopper_offset, 0.35)
+        if not any(in_mask(mask, space, x, y, grid.resolution) for x, y, _ in stops):
             problems.append(f"the construction site ({site.x:.2f}, {site.y:.2f}) cannot be reached")
     to_reach = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * grid.resolution
     for n, b in enumerate(arena.blocks):

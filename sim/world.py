@@ -52,6 +52,7 @@ class Stack:
     shape: pymunk.Shape
     origin: tuple[float, float]
     standing: bool = True
+    origin_angle: float = 0.0
 
 
 @dataclass
@@ -377,7 +378,7 @@ class SimWorld:
         shape.collision_type = STACK
         self.space.add(body, shape)
         self._floor_friction(body, mass, BLOCK_SIZE_M)
-        self.stacks.append(Stack(colours, body, shape, (x, y)))
+        self.stacks.append(Stack(colours, body, shape, (x, y), origin_angle=body.angle))
 
     def _check_stacks(self) -> None:
         for stack in self.stacks:
@@ -385,7 +386,8 @@ class SimWorld:
                 continue
             x, y = stack.body.position
             moved = math.hypot(x - stack.origin[0], y - stack.origin[1])
-            if moved > 0.02 or (abs(stack.body.angle - self.body.angle) > 0.5 and moved > 0.005):
+            # pushed along, or twisted by a glancing touch: a column of loose blocks does not survive either
+            if moved > 0.02 or (abs(stack.body.angle - stack.origin_angle) > 0.5 and moved > 0.005):
                 self._knock_over(stack, "it was pushed")
 
     def _knock_over(self, stack: Stack, why: str) -> None:

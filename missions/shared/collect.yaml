@@ -65,6 +65,7 @@ subtrees:
                               children:
                                 - PlanPath: {planner: rrt}
                                 - FollowPath: {max_speed: 0.25}
+                                - TurnToGoal
                     - sequence:
                         children:
                           - subtree: collision state
