@@ -187,6 +187,7 @@ class GraspBlock(Leaf):
             if not self.held:
                 self._command("ready", self.arm.gripper_open_us)
                 return Status.FAILURE
+            self._forget_the_block()
             self._command("funnel", self.arm.gripper_closed_us)
         elif self.stage == 2:  # over the funnel: let go
             self._command("funnel", self.arm.gripper_open_us)
@@ -200,6 +201,15 @@ class GraspBlock(Leaf):
         self.stage += 1
         self.stage_t = now
         return Status.RUNNING
+
+    def _forget_the_block(self) -> None:
+        """It is in the jaws now, not on the floor: out of the block memory (ahead of the base)."""
+        pose = self.ctx.blackboard.values.get("pose")
+        if pose is not None:
+            from .perception import block_memory
+
+            ahead = robot_profile(self.ctx).footprint_side / 2 + 0.08
+            block_memory(self.ctx).forget_near(pose[0] + ahead * math.cos(pose[2]), pose[1] + ahead * math.sin(pose[2]))
 
 
 class FlipperArgs(LeafArgs):

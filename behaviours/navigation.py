@@ -8,7 +8,7 @@ from typing import Literal
 
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
-from .perception import robot_map, robot_profile
+from .perception import block_memory, robot_map, robot_profile
 from .planning import (
     CSpace,
     PlannerConfig,
@@ -30,6 +30,15 @@ def cspace(ctx: RunContext) -> CSpace:
         cached = CSpace(rmap.grid, robot_profile(ctx).footprint_side)
         ctx.services["cspace"] = cached
     return cached
+
+
+def cspace_with_blocks(ctx: RunContext, pose, keep_clear: float = 0.3) -> CSpace | None:
+    """The robot's map with the loose blocks it remembers drawn in as obstacles (but not ones within
+    `keep_clear` of the robot: it may be touching them), or None when it remembers none."""
+    squares = block_memory(ctx).obstacles((pose[0], pose[1]), keep_clear)
+    if not squares:
+        return None
+    return CSpace(robot_map(ctx).grid.with_polygons(squares), robot_profile(ctx).footprint_side)
 
 
 def reachable(ctx: RunContext, pose) -> object:
@@ -111,6 +120,7 @@ class PlanArgs(LeafArgs):
     planner: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = arg("rrt", description="the planner")
     time_budget: float = arg(0.5, unit="s", description="OMPL's time to solve", gt=0)
     fallback_bfs: bool = arg(True, description="fall back to BFS when RRT fails")
+    avoid_blocks: bool = arg(False, description="route round the loose blocks seen (if that fails, plan through them)")
 
 
 @register
@@ -131,7 +141,14 @@ class PlanPath(Leaf):
         config = PlannerConfig(
             algorithm=self.args.planner, time_budget_s=self.args.time_budget, fallback_bfs=self.args.fallback_bfs
         )
-        result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=int(self.ctx.rng.integers(1 << 30)))
+        seed = int(self.ctx.rng.integers(1 << 30))
+        result = None
+        if self.args.avoid_blocks:
+            space = cspace_with_blocks(self.ctx, pose)
+            if space is not None:
+                result = plan(space, tuple(pose), tuple(goal), config, seed=seed)
+        if result is None or not result.ok:
+            result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
         trace = self.ctx.trace
         if trace is not None:
             trace.channel("/planning/path", "shelterbot.Path").write(
@@ -284,8 +301,23 @@ class DetectCollision(Leaf):
             measured_turn,
         )
         hit = bump.any_front or stalled
+        if bump.any_front:
+            self._remember_contact(bump)
         self.write("collision", hit)
         return Status.SUCCESS if hit else Status.FAILURE
+
+    def _remember_contact(self, bump) -> None:
+        """What the bumper touched is most often a loose block under the camera's view (too near to
+        see): remember it where the bumper is, so that replanning goes round it, not into it again."""
+        pose = self.ctx.blackboard.values.get("pose")
+        if pose is None:
+            return
+        ahead = robot_profile(self.ctx).footprint_side / 2 + 0.03
+        side = 0.0 if bump.front_left and bump.front_right else (0.1 if bump.front_left else -0.1)
+        x, y, th = pose
+        cx = x + ahead * math.cos(th) - side * math.sin(th)
+        cy = y + ahead * math.sin(th) + side * math.cos(th)
+        block_memory(self.ctx).observe((x, y, th), [(cx, cy, "unknown")], self.ctx.clock.now(), 0.0)
 
 
 class RecoverArgs(LeafArgs):
@@ -402,6 +434,57 @@ class FollowWallMapped(FollowWall):
         return float(grid.clearance(x - half * math.sin(th), y + half * math.cos(th)))
 
 
+def block_in_world(ctx: RunContext, pose) -> tuple[float, float]:
+    """Where the block in view (block_bearing, block_distance: from the camera) stands in the world."""
+    camera = robot_profile(ctx).camera
+    x, y, th = pose
+    cx, cy = x + camera.x * math.cos(th), y + camera.x * math.sin(th)
+    values = ctx.blackboard.values
+    a = th + values["block_bearing"]
+    d = values["block_distance"]
+    return cx + d * math.cos(a), cy + d * math.sin(a)
+
+
+class StandoffArgs(LeafArgs):
+    standoff: float = arg(0.55, unit="m", description="how far from the block to stop, facing it", gt=0.2)
+
+
+@register
+class ChooseBlockApproach(Leaf):
+    """Set the goal to a pose facing the block in view from `standoff` away, one the planner can reach
+    (nearest the robot first): from there visual servoing has a clear, short way in. Fails when there
+    is none (the block lies where the robot cannot get to it)."""
+
+    kind = "ChooseBlockApproach"
+    Args = StandoffArgs
+    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        if pose is None:
+            return Status.FAILURE
+        bx, by = block_in_world(self.ctx, pose)
+        space = cspace(self.ctx)
+        mask = reachable(self.ctx, pose)
+        best, best_d = None, math.inf
+        for r in (self.args.standoff, self.args.standoff + 0.1, self.args.standoff + 0.2):
+            for k in range(24):
+                a = k * math.pi / 12
+                px, py = bx + r * math.cos(a), by + r * math.sin(a)
+                facing = math.atan2(by - py, bx - px)
+                d = math.hypot(px - pose[0], py - pose[1])
+                if d < best_d and space.valid(px, py, facing) and in_mask(mask, space, px, py):
+                    best, best_d = [float(px), float(py), float(facing)], d
+            if best is not None:
+                break
+        if best is None:
+            return Status.FAILURE
+        self.write("goal", best)
+        return Status.SUCCESS
+
+
 class AwayArgs(LeafArgs):
     radius: float = arg(0.6, unit="m", description="blocks this near the construction site belong to a tower", gt=0)
 
@@ -420,11 +503,6 @@ class BlockAwayFromSite(Leaf):
         pose = self.read("pose")
         if pose is None:
             return Status.SUCCESS
-        camera = robot_profile(self.ctx).camera
-        x, y, th = pose
-        cx, cy = x + camera.x * math.cos(th), y + camera.x * math.sin(th)
-        a = th + self.read("block_bearing")
-        d = self.read("block_distance")
-        bx, by = cx + d * math.cos(a), cy + d * math.sin(a)
+        bx, by = block_in_world(self.ctx, pose)
         sx, sy = construction_site(cspace(self.ctx), [(s.x, s.y) for s in self.ctx.prior_map.sites])
         return Status.SUCCESS if math.hypot(bx - sx, by - sy) > self.args.radius else Status.FAILURE

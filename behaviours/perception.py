@@ -10,6 +10,7 @@ import numpy as np
 
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from ..maps.grid import OccupancyGrid
+from .block_memory import BlockMemory
 from .localization import LocalizationParams, ParticleFilter
 from .mapping import RobotMap
 from .sensing import observation_beams, wheel_travel
@@ -31,6 +32,11 @@ def robot_map(ctx: RunContext) -> RobotMap:
             raise RuntimeError("this run has no prior map (give the HAL a map)")
         ctx.services["robot_map"] = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))
     return ctx.services["robot_map"]
+
+
+def block_memory(ctx: RunContext) -> BlockMemory:
+    """Where blocks have been seen (DetectBlocks keeps it; planning can route round it)."""
+    return ctx.services.setdefault("block_memory", BlockMemory())
 
 
 class DetectArgs(LeafArgs):
@@ -63,6 +69,7 @@ class DetectBlocks(Leaf):
         if self.args.min_area is not None:
             vision = vision.model_copy(update={"min_area": self.args.min_area})
         found = detect_blocks(frame.rgb, frame.depth, frame.spec, vision)
+        self._remember(found, frame.spec)
         self.write("blocks_in_view", len(found))
         self.write("block_visible", bool(found))
         if not found:
@@ -75,6 +82,20 @@ class DetectBlocks(Leaf):
 
     def read_visible(self) -> bool:
         return bool(self._values[self.keys["block_visible"]])
+
+    def _remember(self, found, spec) -> None:
+        """Put what is seen into the block memory, in the world frame (when the pose is known)."""
+        pose = self.ctx.blackboard.values.get("pose")
+        if pose is None:
+            return
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        seen = []
+        for b in found:
+            bx, by = b.position_in_robot(spec)
+            seen.append((x + c * bx - s * by, y + s * bx + c * by, b.colour))
+        camera = (x + c * spec.x - s * spec.y, y + s * spec.x + c * spec.y, th)
+        block_memory(self.ctx).observe(camera, seen, self.ctx.clock.now(), spec.hfov / 2)
 
 
 class LocalizeArgs(LeafArgs):

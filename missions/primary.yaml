@@ -91,7 +91,7 @@ tree:
                                       - inverter: {child: DetectCollision}
                                       - sequence:
                                           children:
-                                            - PlanPath: {planner: rrt}
+                                            - PlanPath: {planner: rrt, avoid_blocks: true}
                                             - FollowPath: {max_speed: 0.3}
                                 - sequence:
                                     name: recover

@@ -17,6 +17,7 @@ class Tower:
     blocks: int
     columns: int
     distance_to_site_m: float
+    built_s: float = 0.0  # when its last column was released
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,8 @@ def score(world: SimWorld, site_radius_m: float = 0.3) -> Score:
         gx = sum(s.body.position[0] * len(s.colours) for s in group) / n
         gy = sum(s.body.position[1] * len(s.colours) for s in group) / n
         dist = min((math.hypot(gx - sx, gy - sy) for sx, sy in sites), default=math.inf)
-        towers.append(Tower(round(gx, 4), round(gy, 4), n, len(group), round(dist, 4)))
+        built = max(s.created_s for s in group)
+        towers.append(Tower(round(gx, 4), round(gy, 4), n, len(group), round(dist, 4), round(built, 3)))
     placed = sum(t.blocks for t in towers)
     if world.profile.channel is not None and sites:
         placed += sum(

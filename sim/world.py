@@ -53,6 +53,7 @@ class Stack:
     origin: tuple[float, float]
     standing: bool = True
     origin_angle: float = 0.0
+    created_s: float = 0.0
 
 
 @dataclass
@@ -378,7 +379,7 @@ class SimWorld:
         shape.collision_type = STACK
         self.space.add(body, shape)
         self._floor_friction(body, mass, BLOCK_SIZE_M)
-        self.stacks.append(Stack(colours, body, shape, (x, y), origin_angle=body.angle))
+        self.stacks.append(Stack(colours, body, shape, (x, y), origin_angle=body.angle, created_s=self.time))
 
     def _check_stacks(self) -> None:
         for stack in self.stacks:

@@ -11,7 +11,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -243,8 +242,7 @@ def _execute(
     mission, hal, map_file, faults, realtime, seed, duration, rate, trace, no_trace, as_json, quiet, overrides
 ) -> None:
     from ..engine.loader import load_mission, parse_overrides
-    from ..engine.runner import Engine
-    from ..engine.trace import Trace
+    from .rounds import play_round
 
     path = mission or bundled_mission("primary.yaml")
     try:
@@ -255,58 +253,10 @@ def _execute(
     if not quiet:
         _setup_logging(False)
     trace_path = None
-    recorder = None
     if not no_trace:
         trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
-        recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal})
-    world = backend.world
-    errors: list[float] = []
-
-    def localization_error(engine) -> None:  # the estimate against the simulator's truth, every tick
-        pose = engine.board.values.get("pose") if engine.board is not None else None
-        if world is not None and pose is not None:
-            x, y, _ = world.pose
-            errors.append((pose[0] - x) ** 2 + (pose[1] - y) ** 2)
-
-    prior = world.arena.prior() if world is not None else None
-    engine = Engine(
-        loaded,
-        backend,
-        recorder,
-        rate_hz=rate,
-        seed=seed,
-        duration_s=duration,
-        prior_map=prior,
-        on_tick=localization_error,
-    )
-    with engine.signals():
-        result = engine.run()
-    summary = {
-        "success": result.succeeded,
-        "outcome": result.outcome,
-        "reason": result.reason,
-        "mission": loaded.display,
-        "final_mission": result.mission,
-        "ticks": result.ticks,
-        "time_s": round(result.time_s, 3),
-        "fallback_switch_s": result.switched_at_s,
-        "seed": seed,
-        "map": str(map_file) if map_file else "bundled:default",
-        "trace": str(trace_path) if trace_path else None,
-    }
-    if world is not None:  # the simulator's score: what stands where
-        from ..sim.scoring import score
-
-        result_score = score(world)
-        summary["towers"] = [
-            {"x": t.x, "y": t.y, "blocks": t.blocks, "distance_to_site_m": t.distance_to_site_m}
-            for t in result_score.towers
-        ]
-        summary["blocks_placed"] = result_score.blocks_placed
-        summary["blocks_collected"] = result_score.blocks_placed + result_score.blocks_held
-        summary["localization_rmse_m"] = round(float(np.sqrt(np.mean(errors))), 4) if errors else None
-        # the challenge's success: a standing tower of six within 0.3 m of the site when the round ends
-        summary["success"] = any(t.blocks >= 6 and t.distance_to_site_m <= 0.3 for t in result_score.towers)
+    map_label = str(map_file) if map_file else "bundled:default"
+    summary, result = play_round(loaded, backend, seed, map_label, duration, rate, trace_path, hal)
     succeeded = bool(summary["success"])
     if as_json:
         print(json.dumps(summary))
@@ -336,6 +286,101 @@ def _execute(
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
         raise typer.Exit(128 + getattr(signal, result.reason).value)
     raise typer.Exit(0 if succeeded else 1)
+
+
+@app.command()
+def batch(
+    missions: Annotated[
+        str, typer.Option(help="comma-separated missions: bundled names or files")
+    ] = "primary,fallback",
+    arenas: Annotated[int, typer.Option(help="generated arenas to run each mission on", min=0)] = 10,
+    seed: Annotated[int, typer.Option(help="first arena seed (and run seed): seed, seed+1, ...")] = 0,
+    maps: Annotated[
+        list[Path] | None, typer.Option("--maps", help="map files to run on as well (repeat the option)")
+    ] = None,
+    workers: Annotated[int, typer.Option(help="local worker processes (0: the CPU count)", min=0)] = 0,
+    dask: Annotated[str | None, typer.Option(help="send the runs to this Dask scheduler (tcp://host:port)")] = None,
+    duration: Annotated[float | None, typer.Option(help="round length in seconds (default: the mission's)")] = None,
+    faults: Annotated[str | None, typer.Option(help="faults for every run, e.g. sonar_dropout=0.2")] = None,
+    traces: Annotated[bool, typer.Option(help="write a trace of every run to OUTPUT/traces")] = False,
+    output: Annotated[Path, typer.Option("-o", "--output", help="results folder")] = Path("results"),
+) -> None:
+    """Many rounds headless: each mission on generated arenas (and map files), with a progress bar,
+    a results table, and runs.csv, runs.json and summary.png in the results folder. Exit 0 when
+    every run finished (whatever its score), 1 when some run raised, 2 on bad input."""
+    import os
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from ..engine.loader import load_mission
+    from ..maps.io import load_map
+    from ..sim.faults import Faults
+    from . import batch as batching
+
+    names = [m.strip() for m in missions.split(",") if m.strip()]
+    try:
+        for name in names:  # bad input is reported before any run starts
+            load_mission(batching.mission_path(name))
+        for path in maps or []:
+            load_map(path)
+        Faults.parse(faults)
+    except UserError as exc:
+        raise _fail(exc) from None
+    trace_dir = str(output / "traces") if traces else None
+    if trace_dir:
+        Path(trace_dir).mkdir(parents=True, exist_ok=True)
+    jobs = batching.make_jobs(names, arenas, seed, [str(p) for p in maps or []], duration, faults, trace_dir)
+    if not jobs:
+        raise _fail(UserError.single("--arenas", "nothing-to-run", "no runs: give --arenas N or --maps FILE"))
+    workers = workers or os.cpu_count() or 1
+    rows: list[dict] = []
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err
+    ) as progress:
+        task = progress.add_task("rounds", total=len(jobs))
+
+        def done(row: dict) -> None:
+            rows.append(row)
+            wins = sum(1 for r in rows if r.get("success"))
+            progress.update(task, advance=1, description=f"rounds ({wins} succeeded)")
+
+        try:
+            if dask:
+                batching.run_dask(jobs, dask, done)
+            else:
+                batching.run_local(jobs, workers, done)
+        except KeyboardInterrupt:
+            err.print(f"interrupted: writing the {len(rows)} finished runs", highlight=False)
+    meta = {
+        "missions": names,
+        "arenas": arenas,
+        "seed": seed,
+        "maps": [str(p) for p in maps or []],
+        "workers": "dask " + dask if dask else workers,
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+    paths = batching.write_results(rows, output, meta)
+    stats = batching.per_mission(rows)
+    table = Table("mission", "runs", "succeeded", "rate", "95% interval", "median time to tower", "blocks (mean)")
+    for name, st in stats.items():
+        lo, hi = batching.wilson(st["successes"], st["runs"])
+        t = st["median_tower_time_s"]
+        table.add_row(
+            name,
+            str(st["runs"]),
+            str(st["successes"]),
+            f"{st['success_rate']:.0%}",
+            f"{lo:.0%}-{hi:.0%}",
+            "-" if t is None else f"{t:.0f} s",
+            f"{st['mean_blocks_collected']:.1f}",
+        )
+    out.print(table)
+    out.print(f"wrote {paths['csv']}, {paths['json']}, {paths['png']}", highlight=False)
+    failed = [r for r in rows if r.get("error")]
+    for r in failed[:5]:
+        err.print(f"  {r['mission']} on {r['map']} (seed {r['seed']}): {r['error']}", highlight=False)
+    raise typer.Exit(1 if failed or len(rows) < len(jobs) else 0)
 
 
 def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool):

@@ -25,12 +25,25 @@ blackboard:
 subtrees:
   block collection:
     description: >-
-      The document's Block Collection: align with the block in view, creep up until the gripper's
-      switch closes, grasp, drop it into the hopper, switch the flipper after a delay.
+      The document's Block Collection: (a far block: first drive with the planner to face it from
+      a short way off), align with the block in view, creep up until the gripper's switch closes,
+      grasp, drop it into the hopper, switch the flipper after a delay.
     tree:
       sequence:
         name: block collection
         children:
+          - selector:
+              name: get near it
+              children:
+                - condition: block_distance < 0.8  # near: servo straight in from here
+                - sequence:
+                    name: drive to face it
+                    children:
+                      - ChooseBlockApproach
+                      - PlanPath: {planner: rrt, avoid_blocks: true}
+                      - FollowPath: {max_speed: 0.3}
+                      - TurnToGoal
+                      - DetectBlocks
           - MoveArm: {pose: ready, gripper: open}
           - timeout:
               seconds: 25
@@ -63,7 +76,7 @@ subtrees:
                           - inverter: {child: DetectCollision}
                           - sequence:
                               children:
-                                - PlanPath: {planner: rrt}
+                                - PlanPath: {planner: rrt, avoid_blocks: true}
                                 - FollowPath: {max_speed: 0.25}
                                 - TurnToGoal
                     - sequence:

@@ -1,0 +1,91 @@
+"""One round of a mission on a HAL backend, and its summary: what `shelterbot run`, `sim` and
+`batch` all print. On the simulated robot the summary carries the challenge's score (towers, blocks,
+success: a standing tower of six within 0.3 m of the site when the round ends) and the filter's
+error against the simulator's truth."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SUCCESS_BLOCKS = 6
+SUCCESS_RADIUS_M = 0.3
+
+
+def play_round(
+    loaded,
+    backend,
+    seed: int,
+    map_label: str,
+    duration: float | None = None,
+    rate_hz: float = 10.0,
+    trace_path: Path | None = None,
+    hal_name: str = "sim",
+    handle_signals: bool = True,
+) -> tuple[dict[str, Any], Any]:
+    """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result)."""
+    from ..engine.runner import Engine
+    from ..engine.trace import Trace
+
+    recorder = None
+    if trace_path is not None:
+        recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal_name})
+    world = backend.world
+    errors: list[float] = []
+
+    def localization_error(engine) -> None:  # the estimate against the simulator's truth, every tick
+        pose = engine.board.values.get("pose") if engine.board is not None else None
+        if world is not None and pose is not None:
+            x, y, _ = world.pose
+            errors.append((pose[0] - x) ** 2 + (pose[1] - y) ** 2)
+
+    engine = Engine(
+        loaded,
+        backend,
+        recorder,
+        rate_hz=rate_hz,
+        seed=seed,
+        duration_s=duration,
+        prior_map=world.arena.prior() if world is not None else None,
+        on_tick=localization_error,
+    )
+    with engine.signals() if handle_signals else contextlib.nullcontext():
+        result = engine.run()
+    summary: dict[str, Any] = {
+        "success": result.succeeded,
+        "outcome": result.outcome,
+        "reason": result.reason,
+        "mission": loaded.display,
+        "final_mission": result.mission,
+        "ticks": result.ticks,
+        "time_s": round(result.time_s, 3),
+        "fallback_switch_s": None if result.switched_at_s is None else round(result.switched_at_s, 3),
+        "seed": seed,
+        "map": map_label,
+        "trace": str(trace_path) if trace_path else None,
+    }
+    if world is not None:
+        summary.update(sim_score(world, errors))
+    return summary, result
+
+
+def sim_score(world, errors: list[float]) -> dict[str, Any]:
+    """The challenge's score of what stands where in the simulated world."""
+    from ..sim.scoring import score
+
+    result = score(world)
+    towers = [
+        {"x": t.x, "y": t.y, "blocks": t.blocks, "distance_to_site_m": t.distance_to_site_m} for t in result.towers
+    ]
+    winners = [t for t in result.towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= SUCCESS_RADIUS_M]
+    return {
+        "towers": towers,
+        "blocks_placed": result.blocks_placed,
+        "blocks_collected": result.blocks_placed + result.blocks_held,
+        "localization_rmse_m": round(float(np.sqrt(np.mean(errors))), 4) if errors else None,
+        "success": bool(winners),
+        "tower_time_s": min((t.built_s for t in winners), default=None),  # when the winning tower stood
+    }
