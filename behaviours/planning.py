@@ -183,7 +183,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
         from ompl import util as ou
     except ImportError:
         return PlanResult(None, config.algorithm, 0.0, "OMPL is not installed")
-    ou.setLogLevel(ou.LOG_WARN)
+    ou.setLogLevel(ou.LOG_ERROR)  # its warnings (a simplified path "may touch" an obstacle) are checked densely here
     _seed_ompl(ou, seed)
     g = cspace.grid
     space = ob.SE2StateSpace()

@@ -428,6 +428,7 @@ class SimWorld:
             for k, colour in enumerate(self.channel):
                 x = -h + BLOCK_SIZE_M / 2 + 0.005 + k * (BLOCK_SIZE_M + 0.002)
                 self.add_block(*self.to_world(x, 0.0), colour, 1, self.body.angle)
+            self.events.append((self.time, f"channel released {len(self.channel)}"))
             self.channel.clear()
         else:
             self.space.add(self.rear_wall)

@@ -1,26 +1,14 @@
-# Shared subtrees of the first and second implementations: block collection, shelter
-# construction and the collision state. Missions pull them in with `include: [shared/collect.yaml]`.
-description: Block collection, shelter construction and the collision state, shared by the missions.
+# The first and second implementations' block collection (arm, gripper) and shelter construction
+# (hopper), shared by the primary and fallback missions. Missions pull them in with
+# `include: [shared/collect.yaml]`; this file includes what every mission shares (common.yaml).
+description: Block collection with the arm and shelter construction with the hopper.
+
+include: [common.yaml]
 
 blackboard:
-  pose: {type: pose, description: the filter's estimate}
-  block_visible: {type: bool}
-  block_colour: {type: str}
-  block_bearing: {type: float}
-  block_distance: {type: float}
-  blocks_in_view: {type: int}
-  blocks_stored: {type: int, default: 0, carry: true, description: blocks in the hopper}
   column_counts: {type: list, default: [0, 0], carry: true}
   flipper: {type: str, default: A, carry: true}
   last_release_s: {type: float, default: -100.0}
-  towers_built: {type: int, default: 0, carry: true}
-  goal: {type: pose}
-  path: {type: path}
-  planner: {type: str}
-  plan_failures: {type: int, default: 0}
-  strayed: {type: bool}
-  blocked: {type: bool}
-  collision: {type: bool}
 
 subtrees:
   block collection:
@@ -32,18 +20,7 @@ subtrees:
       sequence:
         name: block collection
         children:
-          - selector:
-              name: get near it
-              children:
-                - condition: block_distance < 0.8  # near: servo straight in from here
-                - sequence:
-                    name: drive to face it
-                    children:
-                      - ChooseBlockApproach
-                      - PlanPath: {planner: rrt, avoid_blocks: true}
-                      - FollowPath: {max_speed: 0.3}
-                      - TurnToGoal
-                      - DetectBlocks
+          - subtree: get near the block
           - MoveArm: {pose: ready, gripper: open}
           - timeout:
               seconds: 25
@@ -85,12 +62,3 @@ subtrees:
                           - fail
           - DeployTower: {distance: 0.35}
           - log: "tower {towers_built} released"
-
-  collision state:
-    description: Back up, turn to a random heading, and spread the filter round its estimate.
-    tree:
-      sequence:
-        name: collision state
-        children:
-          - RecoverFromCollision
-          - ResetLocalization: {around_estimate: true, spread: 0.2}
