@@ -15,11 +15,11 @@ the ray through the blob's lowest row (blocks stand on the floor). All three are
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from ..hal.camera_model import horizon_row, pixel_rays
@@ -136,16 +136,37 @@ def extract_fiducials(
         row = round(horizon - spacing * (k + 1) * camera.height / 120)
         if not 0 <= row < camera.height:
             continue
-        edges = np.linspace(0, camera.width, intervals + 1).astype(int)
-        for a, b in itertools.pairwise(edges):
-            values = depth[row, a:b] * horizontal[row, a:b]
-            valid = np.isfinite(values)
-            if valid.sum() < max(2, (b - a) // 3):
-                continue
-            # the median, not the mean: an interval across a wall's edge would otherwise average a near
-            # and a far wall into a distance to neither (measured: it misleads the filter)
-            out.append(DepthFiducial(float(np.median(bearing[row, a:b][valid])), float(np.median(values[valid])), row))
+        edges = np.linspace(0, camera.width, intervals + 1).astype(np.int64)
+        # the median, not the mean: an interval across a wall's edge would otherwise average a near
+        # and a far wall into a distance to neither (measured: it misleads the filter)
+        bearings, ranges, ok = _interval_medians(depth[row], horizontal[row], bearing[row], edges)
+        out.extend(DepthFiducial(float(bearings[k]), float(ranges[k]), row) for k in np.flatnonzero(ok))
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _interval_medians(depth, horizontal, bearing, edges):  # pragma: no cover - compiled
+    """Per interval of one image row: the median bearing and ground range of the valid depth pixels
+    (an interval with fewer than a third of its pixels valid, or fewer than two, has none)."""
+    n = len(edges) - 1
+    bearings, ranges, ok = np.zeros(n), np.zeros(n), np.zeros(n, np.bool_)
+    for k in range(n):
+        a, b = edges[k], edges[k + 1]
+        vals = np.empty(b - a)
+        bears = np.empty(b - a)
+        m = 0
+        for j in range(a, b):
+            v = depth[j] * horizontal[j]
+            if np.isfinite(v):
+                vals[m] = v
+                bears[m] = bearing[j]
+                m += 1
+        if m < max(2, (b - a) // 3):
+            continue
+        ranges[k] = np.median(vals[:m])
+        bearings[k] = np.median(bears[:m])
+        ok[k] = True
+    return bearings, ranges, ok
 
 
 @dataclass(frozen=True)
