@@ -200,7 +200,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     for state, pose in ((start_state, start), (goal_state, goal)):
         state.setX(pose[0])
         state.setY(pose[1])
-        state.setYaw(pose[2])
+        state.setYaw(math.remainder(pose[2], 2 * math.pi))  # SO(2) distances assume [-pi, pi]
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(config.check_step_m / max(space.getMaximumExtent(), 1e-9))
@@ -226,6 +226,8 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
             setup.simplifySolution()
         p = setup.getSolutionPath()
         points = [(p.getState(i).getX(), p.getState(i).getY()) for i in range(p.getStateCount())]
+        if math.hypot(points[-1][0] - goal[0], points[-1][1] - goal[1]) > 1e-6:  # within tolerance: end on it
+            points.append((goal[0], goal[1]))
         path = _headings(points, start[2], None)
         if cspace.path_valid(path):  # the turn-then-drive path the robot follows, checked densely
             return PlanResult(path, config.algorithm, time.perf_counter() - t0)
@@ -533,7 +535,8 @@ def deploy_stops(
     a tower within 0.3 m), with the footprint free there and `drive_out` ahead for the release.
     Among equally near ones, headings closest to `approach` come first."""
     headings = sorted(
-        (k * math.pi / 8 for k in range(16)), key=lambda h: abs(math.remainder(h - approach, 2 * math.pi))
+        (math.remainder(k * math.pi / 8, 2 * math.pi) for k in range(16)),
+        key=lambda h: abs(math.remainder(h - approach, 2 * math.pi)),
     )
     stops: list[Pose] = []
     for offset in np.arange(0.0, max_offset + 1e-9, 0.05):
