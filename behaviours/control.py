@@ -47,6 +47,7 @@ class FollowerParams(BaseModel):
     stray_distance: float = Field(0.2, gt=0, description="m off the path counts as strayed (the document's)")
     obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
     front_offset: float = Field(0.19, ge=0, description="m from the robot's centre to its front sonars")
+    stuck_after_s: float = Field(6.0, gt=0, description="s without progress (nearer the waypoint, or turned towards it)")
 
 
 @dataclass
@@ -60,6 +61,8 @@ class PathFollower:
     distance: Pid
     index: int = 1
     deviations: list[float] = field(default_factory=list)
+    _best: tuple[int, float, float] = (0, math.inf, math.inf)  # waypoint, nearest distance, smallest heading error
+    _no_progress_s: float = 0.0
 
     def off_path(self, pose: Pose) -> float:
         """Distance from the pose to the path segment being driven."""
@@ -70,8 +73,16 @@ class PathFollower:
         t = 0.0 if length2 < 1e-12 else max(0.0, min(1.0, ((pose[0] - ax) * dx + (pose[1] - ay) * dy) / length2))
         return math.hypot(pose[0] - (ax + t * dx), pose[1] - (ay + t * dy))
 
+    def _progressed(self, dist: float, error: float) -> bool:
+        index, best_dist, best_error = self._best
+        if index != self.index or dist < best_dist - 0.02 or error < best_error - 0.05:
+            self._best = (self.index, min(dist, best_dist) if index == self.index else dist, error)
+            return True
+        return False
+
     def command(self, pose: Pose, dt: float, front_clearance: float = math.inf) -> tuple[float, float, str]:
-        """(forward m/s, turn rad/s, state): state is running, done, strayed or blocked."""
+        """(forward m/s, turn rad/s, state): state is running, done, strayed, blocked or stuck (no
+        progress for stuck_after_s)."""
         p = self.params
         while self.index < len(self.path):
             wx, wy, _ = self.path[self.index]
@@ -88,6 +99,12 @@ class PathFollower:
         wx, wy, _ = self.path[self.index]
         dist = math.hypot(wx - pose[0], wy - pose[1])
         error = wrap(math.atan2(wy - pose[1], wx - pose[0]) - pose[2])
+        if self._progressed(dist, abs(error)):
+            self._no_progress_s = 0.0
+        else:
+            self._no_progress_s += dt
+            if self._no_progress_s > p.stuck_after_s:  # pinned, or circling: let the tree decide
+                return 0.0, 0.0, "stuck"
         turn = max(-p.max_turn, min(p.max_turn, self.heading(error, dt)))
         if abs(error) > p.turn_in_place:
             return 0.0, turn, "running"

@@ -32,7 +32,7 @@ def cspace(ctx: RunContext) -> CSpace:
     return cached
 
 
-def cspace_with_blocks(ctx: RunContext, pose, keep_clear: float = 0.3) -> CSpace | None:
+def cspace_with_blocks(ctx: RunContext, pose, keep_clear: float = 0.22) -> CSpace | None:
     """The robot's map with the loose blocks it remembers drawn in as obstacles (but not ones within
     `keep_clear` of the robot: it may be touching them), or None when it remembers none."""
     squares = block_memory(ctx).obstacles((pose[0], pose[1]), keep_clear)
@@ -219,8 +219,8 @@ class FollowArgs(LeafArgs):
 @register
 class FollowPath(Leaf):
     """Drive the path with PID on heading and distance. Runs; succeeds at its end; fails when the
-    robot strays more than stray_distance from it (strayed = true: replan) or a front sonar sees
-    something in the way (blocked = true)."""
+    robot strays more than stray_distance from it (strayed = true: replan), a front sonar sees
+    something in the way, or it makes no progress for a while (blocked = true)."""
 
     kind = "FollowPath"
     Args = FollowArgs
@@ -261,7 +261,7 @@ class FollowPath(Leaf):
         if state == "done":
             return Status.SUCCESS
         self.write("strayed", state == "strayed")
-        self.write("blocked", state == "blocked")
+        self.write("blocked", state in ("blocked", "stuck"))
         return Status.FAILURE
 
     def halt(self, new_status: Status) -> None:

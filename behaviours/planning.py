@@ -512,8 +512,9 @@ def exploration_goal(
     poses = np.column_stack([xs, ys, th])
     # places the robot can turn round at: a goal is a place to go, not a pose to squeeze into
     poses = poses[g.clearance(poses[:, 0], poses[:, 1]) >= cspace.outer]
-    if reachable is not None:  # and ones the planner can get to from here
-        poses = poses[[in_mask(reachable, cspace, p[0], p[1]) for p in poses]]
+    if reachable is not None:  # and ones the planner can get to from here, if any
+        inside = poses[[in_mask(reachable, cspace, p[0], p[1]) for p in poses]]
+        poses = inside if len(inside) else poses  # wedged in a corner: RRT may still find a way out
     if not len(poses):
         return None
     anchors = np.array(previous or [here])

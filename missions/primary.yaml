@@ -104,4 +104,8 @@ tree:
                                                   - subtree: collision state
                                             - RecoverFromCollision: {back_up: 0.0}  # else turn only
                                       - fail
-                - succeed
+                - sequence:
+                    name: nowhere to go
+                    children:  # no goal or no plan from here: back off, turn, and choose again
+                      - RecoverFromCollision: {back_up: 0.1}
+                      - ResetLocalization: {around_estimate: true, spread: 0.1}

@@ -29,14 +29,21 @@ subtrees:
         name: get near the block
         children:
           - condition: block_distance < 0.8
-          - sequence:
-              name: drive to face it
-              children:
-                - ChooseBlockApproach
-                - PlanPath: {planner: rrt, avoid_blocks: true}
-                - FollowPath: {max_speed: 0.3}
-                - TurnToGoal
-                - DetectBlocks
+          - timeout:
+              seconds: 40
+              child:
+                sequence:
+                  name: drive to face it
+                  memory: false  # the bump check first, every tick; the drive resumes where it was
+                  children:
+                    - inverter: {child: DetectCollision}
+                    - sequence:
+                        children:
+                          - ChooseBlockApproach
+                          - PlanPath: {planner: rrt, avoid_blocks: true}
+                          - FollowPath: {max_speed: 0.3}
+                          - TurnToGoal
+                          - DetectBlocks
 
   collision state:
     description: Back up, turn to a random heading, and spread the filter round its estimate.
