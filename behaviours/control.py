@@ -47,7 +47,7 @@ class FollowerParams(BaseModel):
     stray_distance: float = Field(0.2, gt=0, description="m off the path counts as strayed (the document's)")
     obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
     front_offset: float = Field(0.19, ge=0, description="m from the robot's centre to its front sonars")
-    stuck_after_s: float = Field(6.0, gt=0, description="s without progress (nearer the waypoint, or turned towards it)")
+    stuck_after_s: float = Field(6.0, gt=0, description="s without progress (nearer the waypoint or turned to it)")
 
 
 @dataclass
