@@ -11,7 +11,8 @@ ROOT = Path(__file__).parent.parent
 
 
 def test_every_bundled_mission_validates():
-    missions = [ROOT / "missions" / "primary.yaml", ROOT / "missions" / "fallback.yaml"]
+    missions = sorted((ROOT / "missions").glob("*.yaml"))
+    assert {p.stem for p in missions} == {"primary", "fallback", "drive_over"}
     for path in [*missions, *sorted((ROOT / "missions" / "examples").glob("*.yaml"))]:
         load_mission(path)
 
@@ -33,14 +34,14 @@ def test_the_primary_mission_explores_and_collects_for_a_whole_round(tmp_path):
 def test_shelter_construction_leaves_a_standing_tower_at_the_site(tmp_path):
     """The shared construction subtree, from the start pose with a full hopper: drive to the site,
     release, drive on; a 3x2 tower stands within 0.3 m of the site."""
+    import shutil
+
     from shelterbot.engine.runner import Engine
     from shelterbot.hal.sim import make_sim_hal
     from shelterbot.maps.io import load_map
     from shelterbot.sim.scoring import score
 
-    shared = tmp_path / "shared"
-    shared.mkdir()
-    (shared / "collect.yaml").write_text((ROOT / "missions" / "shared" / "collect.yaml").read_text())
+    shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
     mission = tmp_path / "construct.yaml"
     mission.write_text(
         """
@@ -129,3 +130,49 @@ def test_the_primary_switches_to_the_fallback_when_lost_for_long():
     assert mission.fallback.when({"localization_lost_s": 16.0}) and not mission.fallback.when(
         {"localization_lost_s": 3.0}
     )
+
+
+def test_batch_runs_missions_over_arenas_and_maps_and_writes_csv_json_and_a_plot(tmp_path):
+    import csv
+    import json
+
+    from shelterbot.maps.io import bundled_arena_path
+
+    out = tmp_path / "results"
+    args = ["batch", "--missions", "primary,drive_over", "--arenas", "1", "--seed", "7", "--duration", "20"]
+    result = CliRunner().invoke(app, [*args, "--maps", str(bundled_arena_path()), "--workers", "2", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert sorted((r["mission"], r["map"]) for r in rows) == [
+        ("drive_over", str(bundled_arena_path())),
+        ("drive_over", "generated:7"),
+        ("primary", str(bundled_arena_path())),
+        ("primary", "generated:7"),
+    ]
+    assert all(r["time_s"] == "20.0" and r["error"] == "" for r in rows)
+    data = json.loads((out / "runs.json").read_text())
+    assert data["missions"]["primary"]["runs"] == 2 and len(data["runs"]) == 4
+    assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
+    assert "primary" in result.stdout and "drive_over" in result.stdout  # the results table
+
+
+def test_batch_sends_the_same_runs_to_a_dask_cluster(tmp_path):
+    import json
+
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        args = ["batch", "--missions", "primary", "--arenas", "2", "--seed", "3", "--duration", "15"]
+        result = CliRunner().invoke(app, [*args, "--dask", cluster.scheduler_address, "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    data = json.loads((tmp_path / "runs.json").read_text())
+    assert sorted(r["map"] for r in data["runs"]) == ["generated:3", "generated:4"]
+    assert data["workers"].startswith("dask ")
+
+
+def test_batch_rejects_a_bad_mission_before_running_anything(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("mission: bad\ntree: {Nope: {}}\n")
+    result = CliRunner().invoke(app, ["batch", "--missions", str(bad), "--arenas", "1", "-o", str(tmp_path / "r")])
+    assert result.exit_code == 2 and "bad.yaml:2" in result.stderr
+    assert not (tmp_path / "r").exists()

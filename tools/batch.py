@@ -105,7 +105,9 @@ def run_job(job: Job) -> dict[str, Any]:
             trace = (
                 Path(job.trace_dir) / f"{row['mission']}-{Path(job.map_label).stem.replace(':', '-')}-{job.seed}.mcap"
             )
-        summary, _ = play_round(loaded, backend, job.seed, job.map_label, job.duration, trace_path=trace)
+        summary, _ = play_round(
+            loaded, backend, job.seed, job.map_label, job.duration, trace_path=trace, handle_signals=False
+        )
         row.update(summary)
         row["mission"] = Path(job.mission).stem
         best = max(summary.get("towers", []), key=lambda t: (t["blocks"], -t["distance_to_site_m"]), default=None)
