@@ -302,6 +302,8 @@ class DeployTower(_ReleaseDrivingOn):
             from .perception import robot_map
 
             x, y = self.tower_at
+            heading = self.ctx.blackboard.values["pose"][2]
+            self.ctx.services.setdefault("released_towers", []).append((x, y, heading))  # for ChooseSite's beside_last
             r = 0.09  # the 3x2 tower's half-width, and a little
             robot_map(self.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
 

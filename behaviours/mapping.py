@@ -97,6 +97,12 @@ class RobotMap:
         xs, ys = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
         return bool(np.all(self.grid.clearance(xs, ys) > self.min_distance_m))
 
+    def walls_grid(self) -> OccupancyGrid:
+        """The prior map and the mapped walls, without what the robot itself put down (towers)."""
+        if not self.extra:
+            return self.grid
+        return self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments])
+
     def add_obstacle(self, polygon: list[tuple[float, float]]) -> None:
         """Something the robot itself put in the world (a tower it built): plan round it from now on."""
         self.extra.append(polygon)

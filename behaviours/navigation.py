@@ -83,6 +83,13 @@ class ChooseExplorationGoal(Leaf):
 
 class SiteArgs(LeafArgs):
     drive_out: float = arg(0.4, unit="m", description="room to leave ahead of the stop, for the release", gt=0)
+    beside_last: bool = arg(
+        False,
+        description="aim beside the last tower released, in line with it (a wall): the goal is then a pose "
+        "`back_in` ahead of the stop, to reverse straight into it",
+    )
+    spacing: float = arg(0.12, unit="m", description="with beside_last: centre to centre, across the columns", gt=0)
+    back_in: float = arg(0.4, unit="m", description="with beside_last: how far to reverse into the stop", gt=0)
 
 
 @register
@@ -106,6 +113,12 @@ class ChooseSite(Leaf):
         # the nearest the site, then the nearest the approach heading.
         profile = robot_profile(self.ctx)
         back = -profile.hopper.x if profile.hopper is not None else 0.0
+        released = self.ctx.services.get("released_towers") or []
+        if self.args.beside_last and released:
+            goal = self._beside(space, released[-1], back)
+            if goal is not None:
+                self.write("goal", goal)
+                return Status.SUCCESS
         stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach)
         mask = reachable(self.ctx, pose)
         goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
@@ -114,6 +127,30 @@ class ChooseSite(Leaf):
         goal = [float(v) for v in goal]
         self.write("goal", goal)
         return Status.SUCCESS
+
+    def _beside(self, space: CSpace, last: tuple[float, float, float], back: float) -> list[float] | None:
+        """A pose from which reversing straight back `back_in` puts the hopper beside the last tower,
+        its columns in line with the last's (the hopper's columns lie across the base): the same
+        heading, shifted sideways, whichever side is free. Turning near a tower would sweep the hopper
+        into it, hence the straight reverse; it is checked against the walls only (it passes the
+        tower by a few centimetres, which the planner's margin would refuse)."""
+        x, y, h = last
+        c, s = math.cos(h), math.sin(h)
+        walls = CSpace(robot_map(self.ctx).walls_grid(), robot_profile(self.ctx).footprint_side)
+        mask = reachable(self.ctx, self.read("pose") or [x, y, h])
+        for side in (1.0, -1.0):
+            tx, ty = x - side * self.args.spacing * s, y + side * self.args.spacing * c
+            stop = (tx + back * c, ty + back * s, h)
+            start = (stop[0] + self.args.back_in * c, stop[1] + self.args.back_in * s, h)
+            out = (stop[0] + self.args.drive_out * c, stop[1] + self.args.drive_out * s, h)
+            if (
+                space.valid(*start)
+                and in_mask(mask, space, start[0], start[1])
+                and walls.motion_valid(start, stop)
+                and walls.motion_valid(stop, out)
+            ):
+                return [float(v) for v in start]
+        return None
 
 
 class PlanArgs(LeafArgs):

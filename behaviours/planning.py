@@ -32,6 +32,7 @@ class CSpace:
 
     def __init__(self, grid: OccupancyGrid, side: float, margin: float = 0.03):
         self.grid = grid
+        self.side, self.margin = side, margin
         half = side / 2 + margin
         self.inner = half  # inscribed radius of the grown square
         self.outer = half * math.sqrt(2)  # circumscribed
@@ -97,16 +98,27 @@ class CSpace:
 
     def path_valid(self, path: list[Pose]) -> bool:
         """The path as the robot drives it: at each waypoint turn on the spot to face the next one,
-        then drive straight to it."""
+        then drive straight to it. The first turn and segment may use the margin (not the wall): a
+        robot that ended up inside the margin, after a bump or a pick-up by a wall, has to get out."""
         heading = path[0][2]
-        for a, b in itertools.pairwise(path):
+        for k, (a, b) in enumerate(itertools.pairwise(path)):
             course = math.atan2(b[1] - a[1], b[0] - a[0])
-            if not self.turn_valid(a[0], a[1], heading, course):
+            space = self if k > 0 or self.margin == 0 else self.without_margin()
+            if not (self.turn_valid(a[0], a[1], heading, course) or space.turn_valid(a[0], a[1], heading, course)):
                 return False
-            if not self.motion_valid((a[0], a[1], course), (b[0], b[1], course)):
+            if not (
+                self.motion_valid((a[0], a[1], course), (b[0], b[1], course))
+                or space.motion_valid((a[0], a[1], course), (b[0], b[1], course))
+            ):
                 return False
             heading = course
         return True
+
+    def without_margin(self) -> CSpace:
+        """The same map for the bare footprint (kept once made)."""
+        if "_bare" not in self.__dict__:
+            self.__dict__["_bare"] = CSpace(self.grid, self.side, margin=0.0)
+        return self.__dict__["_bare"]
 
 
 @numba.njit(cache=True, nogil=True)

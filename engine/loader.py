@@ -45,6 +45,8 @@ _FIELD_NAMES = sorted(
     }
 )
 COMMAND_LINE = "<command line>"
+LIBRARY_PREFIX = "shelterbot:"  # include: [shelterbot:shared/collect.yaml] pulls in the bundled shared subtrees
+BUNDLED_MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
 
 @dataclass
@@ -353,13 +355,20 @@ class _Loader:
         raw = data.get("include")
         for i, rel in enumerate(paths):
             where = loc_of(raw, i, data.loc)
-            target = (owner.parent / rel).resolve()
-            if not target.is_relative_to(self.root):
+            if rel.startswith(LIBRARY_PREFIX):  # the bundled shared subtrees, from a mission anywhere
+                target = (BUNDLED_MISSIONS / rel[len(LIBRARY_PREFIX) :]).resolve()
+                root = BUNDLED_MISSIONS.resolve()
+            else:
+                target = (owner.parent / rel).resolve()
+                in_library = owner.resolve().is_relative_to(BUNDLED_MISSIONS.resolve())
+                root = BUNDLED_MISSIONS.resolve() if in_library else self.root  # library files include each other
+            if not target.is_relative_to(root):
                 self.error(
                     where,
                     "include-outside",
                     f"include '{rel}' leaves the mission's folder {self.root}",
-                    "keep shared subtrees in the mission's folder or below it",
+                    "keep shared subtrees in the mission's folder or below it; the bundled ones are "
+                    "included as shelterbot:shared/collect.yaml",
                 )
                 continue
             if target in seen:
@@ -368,14 +377,14 @@ class _Loader:
             if not target.exists():
                 self.error(where, "include-missing", f"included file '{rel}' does not exist")
                 continue
-            display = os.path.normpath(owner.parent / rel)
+            display = rel if rel.startswith(LIBRARY_PREFIX) else os.path.normpath(owner.parent / rel)
             inc = self.read(target, display)
             if inc is None:
                 continue
             section = self.validate(IncludeFile, inc, "an included file") or {}
             self.declare_keys(inc.get("blackboard"), section.get("blackboard") or {}, display)
             self.add_subtrees(inc, section.get("subtrees") or {}, display)
-            self.include(inc, section.get("include") or [], owner.parent / rel, seen)
+            self.include(inc, section.get("include") or [], target, seen)
 
     def fallback(self, data: LMap, spec: Any, scope: _Scope) -> Fallback | None:
         if spec is None:
