@@ -134,17 +134,24 @@ class ParticleFilter:
         self.w_slow = self.w_fast = 0.0
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
         self.fit = 0.0  # running share of beams the best particle leaves unexplained
+        self._was_lost = False
 
     # ---- initialisation ----------------------------------------------------------------------
 
-    def reset_at(self, pose: tuple[float, float, float], spread_xy: float = 0.05, spread_theta: float = 0.05):
+    def reset_at(
+        self, pose: tuple[float, float, float], spread_xy: float = 0.05, spread_theta: float = 0.05, keep_fit=False
+    ):
+        """Particles round `pose`. keep_fit: a re-spread round the estimate (after a bump) is not new
+        knowledge of where the robot is, so how badly the readings fit is kept."""
         n = self.params.particles
         self.particles[:, 0] = pose[0] + self.rng.normal(0, spread_xy, n)
         self.particles[:, 1] = pose[1] + self.rng.normal(0, spread_xy, n)
         self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))
         self._uniform_weights()
-        self.bad_since = None
-        self.fit = 0.0
+        if not keep_fit:
+            self.bad_since = None
+            self.fit = 0.0
+            self._was_lost = False
 
     def reset_uniform(self) -> None:
         """The collision state's reset: particles spread over the free space the robot fits in.
@@ -250,7 +257,9 @@ class ParticleFilter:
         self.fit += 0.2 * (unexplained - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
             self.bad_since = t if self.bad_since is None else self.bad_since
-            return UpdateResult(False, rms, True, False)
+            # ... if only a minority of beams miss: most missing is a wrong pose, and mapping what a
+            # wrong pose sees would write false walls that then "explain" it
+            return UpdateResult(False, rms, unexplained < self.params.lost_unexplained, False)
         self.bad_since = None
         self.best_index = best
         if self.params.inject:
@@ -306,7 +315,12 @@ class ParticleFilter:
     def is_lost(self, t: float) -> bool:
         spread = self._spread()
         bad = self.bad_since is not None and t - self.bad_since >= self.params.lost_after_bad_s
-        return spread > self.params.lost_spread_m or bad or self.fit > self.params.lost_unexplained
+        # hysteresis on the fit: lost above lost_unexplained, found again only below a third of it, so
+        # that a wrong pose which happens to fit for a moment (a kidnapped robot in a symmetric arena)
+        # does not reset how long the robot has been lost
+        limit = self.params.lost_unexplained / 3 if self._was_lost else self.params.lost_unexplained
+        self._was_lost = spread > self.params.lost_spread_m or bad or self.fit > limit
+        return self._was_lost
 
     def thinned(self, k: int = 100) -> list[list[float]]:
         """A few particles for the viewer (a systematic draw, so they show the distribution)."""

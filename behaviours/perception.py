@@ -230,7 +230,7 @@ class ResetLocalization(Leaf):
         if pf is not None:
             if self.args.around_estimate:
                 pose, _ = pf.estimate()
-                pf.reset_at(tuple(pose), self.args.spread, self.args.spread)
+                pf.reset_at(tuple(pose), self.args.spread, self.args.spread, keep_fit=True)
             else:
                 pf.reset_uniform()
         return Status.SUCCESS

@@ -79,7 +79,7 @@ tree:
                 - Localize: {particles: 800}
                 - selector:
                     children:
-                      - MapUnknownObstacles
+                      - guard: {condition: not lost, child: MapUnknownObstacles}  # never map from a wrong pose
                       - succeed
       - repeat:
           name: tasks

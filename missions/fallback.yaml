@@ -13,7 +13,7 @@ include: [shared/collect.yaml]
 
 blackboard:
   pose_cov: {type: list}
-  lost: {type: bool}
+  lost: {type: bool, default: false}
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
   wall_state: {type: str}
@@ -25,9 +25,15 @@ tree:
     policy: selected
     selected: [tasks]
     children:
-      - repeat:
+      - sequence:
           name: localization
-          child: {Localize: {particles: 800}}
+          children:
+            - selector:
+                children:
+                  - condition: not lost
+                  - ResetLocalization  # arrived here lost: start again from anywhere on the map
+            - repeat:
+                child: {Localize: {particles: 800, inject: true}}  # AMCL's recovery: random particles when the fit drops
       - repeat:
           name: tasks
           child:
@@ -38,12 +44,30 @@ tree:
                     name: deploy time
                     children:
                       - condition: deploy_due and blocks_stored > 0
-                      - subtree: shelter construction
+                      - selector:
+                          children:
+                            - sequence:
+                                children:
+                                  - condition: not lost
+                                  - subtree: shelter construction
+                            - sequence:  # lost for long: a tower anywhere beats none
+                                children:
+                                  - condition: localization_lost_s > 30
+                                  - subtree: release here
                 - sequence:
                     name: construct
                     children:
                       - condition: blocks_stored >= params.blocks_per_tower
-                      - subtree: shelter construction
+                      - selector:
+                          children:
+                            - sequence:
+                                children:
+                                  - condition: not lost
+                                  - subtree: shelter construction
+                            - sequence:  # lost for long: a tower anywhere beats none
+                                children:
+                                  - condition: localization_lost_s > 90
+                                  - subtree: release here
                 - sequence:
                     name: collect
                     children:
@@ -67,8 +91,18 @@ tree:
                           children:
                             - DetectCollision
                             - subtree: collision state
-                      - guard:
-                          name: map-informed while localized
-                          condition: not lost
-                          child: {FollowWallMapped: {target: 0.2}}
-                      - FollowWall: {target: 0.2}
+                      - timeout:
+                          seconds: 40  # a wall follower can circle one island for ever: leave it now and then
+                          child:
+                            selector:
+                              children:
+                                - guard:
+                                    name: map-informed while localized
+                                    condition: not lost
+                                    child: {FollowWallMapped: {target: 0.2}}
+                                - FollowWall: {target: 0.2}
+                      - sequence:
+                          name: leave this wall
+                          children:
+                            - RecoverFromCollision: {back_up: 0.1}  # a random heading
+                            - Drive: {forward: 0.25, seconds: 4}  # out into the open, until a bump

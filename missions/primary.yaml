@@ -19,7 +19,7 @@ fallback:
 
 blackboard:
   pose_cov: {type: list}
-  lost: {type: bool}
+  lost: {type: bool, carry: true}
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
   mapped_walls: {type: int, default: 0}
@@ -40,7 +40,7 @@ tree:
                 - Localize: {particles: 800}
                 - selector:
                     children:
-                      - MapUnknownObstacles
+                      - guard: {condition: not lost, child: MapUnknownObstacles}  # never map from a wrong pose
                       - succeed
       - repeat:
           name: tasks

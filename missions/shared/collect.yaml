@@ -62,3 +62,13 @@ subtrees:
                           - fail
           - DeployTower: {distance: 0.35}
           - log: "tower {towers_built} released"
+
+  release here:
+    description: Release the tower where the robot stands (when the site cannot be found).
+    tree:
+      sequence:
+        name: release here
+        children:
+          - MoveArm: {pose: stow}
+          - DeployTower: {distance: 0.35}
+          - log: "tower {towers_built} released where the robot stood"
