@@ -33,7 +33,7 @@ tree:
                   - condition: not lost
                   - ResetLocalization  # arrived here lost: start again from anywhere on the map
             - repeat:
-                child: {Localize: {particles: 800, inject: true}}  # AMCL's recovery: random particles when the fit drops
+                child: {Localize: {particles: 800}}
       - repeat:
           name: tasks
           child:

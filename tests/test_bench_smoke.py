@@ -32,3 +32,16 @@ def test_sim_bench_quick_prints_its_figures():
     figures = json.loads(done.stdout.strip().splitlines()[-1])
     assert {"rtf_with_camera_and_sonars", "grid_rays_per_s", "grid_median_error_m"} <= set(figures)
     assert figures["grid_median_error_m"] < 0.02
+
+
+def test_mission_bench_quick_prints_its_figures():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "mission.py"), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    for mission in ("primary", "fallback"):
+        assert {"generated_success_rate", "real_time_factor", "median_oracle_ratio"} <= set(figures[mission])

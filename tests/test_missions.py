@@ -124,6 +124,41 @@ def test_the_fallback_mission_follows_walls_without_errors(tmp_path):
     assert not [m for _, m in trace.topic("/log") if m["level"] >= 4]  # no leaf raised
 
 
+def sim_json(*args: str) -> dict:
+    """`shelterbot sim ... --json` in a fresh process, as a user runs it (a round repeats exactly
+    from its seed only in a fresh process: OMPL's random stream is seeded once per process)."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "shelterbot.tools.cli", "sim", *args, "--json", "-q", "--no-trace"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode in (0, 1), done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_and_still_builds_a_tower():
+    """Kidnapped a minute in, the primary's filter is lost; after 15 s lost the engine switches to
+    the fallback, which starts again from a global reset, re-localizes and goes on to build."""
+    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "0")
+    assert summary["final_mission"] == "fallback"
+    assert 75 <= summary["fallback_switch_s"] <= 120
+    assert any(t["blocks"] >= 6 for t in summary["towers"]), summary["towers"]
+
+
+def test_the_two_towers_example_builds_two_towers_side_by_side():
+    """The authoring guide's example: two towers released at the site, the second beside the first,
+    their columns in a line (the scoring counts adjacent columns as one tower)."""
+    summary = sim_json(str(ROOT / "missions" / "examples" / "two_towers.yaml"), "--seed", "0")
+    [wall] = [t for t in summary["towers"] if t["distance_to_site_m"] <= 0.3]
+    assert wall["columns"] >= 3  # one release leaves at most two columns: these are two, side by side
+    assert wall["blocks"] >= 4
+
+
 def test_the_primary_switches_to_the_fallback_when_lost_for_long():
     mission = load_mission(ROOT / "missions" / "primary.yaml")
     assert mission.fallback is not None and mission.fallback.mission.name == "fallback"

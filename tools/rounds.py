@@ -79,7 +79,8 @@ def sim_score(world, errors: list[float]) -> dict[str, Any]:
 
     result = score(world)
     towers = [
-        {"x": t.x, "y": t.y, "blocks": t.blocks, "distance_to_site_m": t.distance_to_site_m} for t in result.towers
+        {"x": t.x, "y": t.y, "blocks": t.blocks, "columns": t.columns, "distance_to_site_m": t.distance_to_site_m}
+        for t in result.towers
     ]
     winners = [t for t in result.towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= SUCCESS_RADIUS_M]
     built_at = min((t.built_s for t in winners), default=None)

@@ -1,0 +1,137 @@
+"""Mission benchmark: the missions end to end in the headless simulation.
+
+Prints, per mission, the success rate (a standing tower of six within 0.3 m of the site when the
+10-minute round ends) on generated arenas with hidden walls and on the legacy challenge maps, the
+wall time of a full round (its ratio to the round's 600 s of simulated time is the real-time
+factor), and the mission time against an oracle lower bound, as a ratio: the shortest tour from the
+start over the six blocks nearest it and on to the site, on the true map's free grid, driven at the
+robot's top speed, plus the pick-up time of six blocks.
+
+Targets (issue 6): primary at least 90% of 100 generated arenas and every legacy challenge map,
+fallback at least 75%, a round in at most 30 s of wall time. Every round runs in a fresh process
+(`shelterbot batch`'s pool), so each repeats exactly from its seed.
+The last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from shelterbot.behaviours.planning import CSpace, grid_optimal_length
+from shelterbot.hal.profiles import load_profile
+from shelterbot.maps.generate import generate_arena
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+from shelterbot.tools.batch import make_jobs, per_mission, run_local, wilson
+
+LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
+CHALLENGE_MAPS = ["challenge_2012.txt", "construction_map_2011.txt", "construction_map_2012.txt"]
+PROFILE = load_profile("rss2015")
+PICKUP_S = 6.0  # grasp, lift, drop in the funnel, flipper delay: measured in traces (GraspBlock to SwitchFlipper)
+REACH_M = 0.3  # the base stops this short of a block to pick it up
+
+
+def oracle_seconds(arena) -> float | None:
+    """The lower bound: shortest start -> 6 nearest blocks -> site tour at top speed, plus pick-ups."""
+    space = CSpace(OccupancyGrid.from_map(arena, include_hidden=True), PROFILE.footprint_side)
+    start = (arena.start.x, arena.start.y, 0.0)
+    site = (arena.sites[0].x, arena.sites[0].y, 0.0) if arena.sites else None
+    if site is None or len(arena.blocks) < 6:
+        return None
+    blocks = [(b.x, b.y, 0.0) for b in arena.blocks]
+    from_start = sorted(((grid_optimal_length(space, start, b), b) for b in blocks), key=lambda t: t[0])
+    nearest = [b for d, b in from_start if math.isfinite(d)][:6]
+    if len(nearest) < 6:
+        return None
+    points = [start, *nearest, site]
+    dist = np.zeros((8, 8))
+    for i, j in itertools.combinations(range(8), 2):
+        dist[i, j] = dist[j, i] = grid_optimal_length(space, points[i], points[j])
+    best = math.inf
+    for order in itertools.permutations(range(1, 7)):
+        legs = [(0, order[0]), *itertools.pairwise(order), (order[-1], 7)]
+        # each leg to or from a block is shorter by the reach: the base stops short of it
+        length = sum(max(0.0, dist[a, b] - REACH_M * ((1 <= a <= 6) + (1 <= b <= 6))) for a, b in legs)
+        best = min(best, length)
+    return best / PROFILE.drive.speed_limit + 6 * PICKUP_S
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one arena per mission (under a minute)")
+    parser.add_argument("--arenas", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=1000, help="first arena seed (arenas unseen in tuning)")
+    parser.add_argument("--missions", default="primary,fallback")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args()
+    missions = args.missions.split(",")
+    arenas = 1 if args.quick else args.arenas
+    maps = [] if args.quick else [str(LEGACY / m) for m in CHALLENGE_MAPS if (LEGACY / m).exists()]
+    jobs = make_jobs(missions, arenas, args.seed, maps)
+    t0 = time.perf_counter()
+    done = [0]
+
+    def progress(row: dict) -> None:
+        done[0] += 1
+        print(
+            f"  [{done[0]}/{len(jobs)}] {row['mission']:<9} {row['map']:<40} "
+            f"{'success' if row.get('success') else 'no tower':<9} blocks {row.get('blocks_collected')} "
+            f"wall {row['wall_s']:.0f} s {row.get('error') or ''}",
+            flush=True,
+        )
+
+    rows = run_local(jobs, args.workers, progress)
+    wall = time.perf_counter() - t0
+    stats = per_mission(rows)
+    oracle = {}
+    for k in range(arenas):
+        o = oracle_seconds(generate_arena(args.seed + k))
+        if o is not None:
+            oracle[f"generated:{args.seed + k}"] = o
+    for m in maps:
+        o = oracle_seconds(load_map(Path(m))[0])
+        if o is not None:
+            oracle[m] = o
+    figures: dict = {"arenas": arenas, "seed": args.seed, "wall_s": round(wall, 1), "workers": args.workers}
+    for mission, st in stats.items():
+        mine = [r for r in rows if r["mission"] == mission]
+        generated = [r for r in mine if r["map"].startswith("generated:")]
+        legacy = [r for r in mine if not r["map"].startswith("generated:")]
+        wins = sum(1 for r in generated if r.get("success"))
+        lo, hi = wilson(wins, len(generated))
+        ratios = [
+            r["tower_time_s"] / oracle[r["map"]]
+            for r in mine
+            if r.get("tower_time_s") is not None and r["map"] in oracle
+        ]
+        round_wall = statistics.median(r["wall_s"] for r in mine)
+        figures[mission] = {
+            "generated_success_rate": round(wins / len(generated), 3) if generated else None,
+            "generated_success_95ci": [round(lo, 3), round(hi, 3)],
+            "legacy_successes": {Path(r["map"]).name: bool(r.get("success")) for r in legacy},
+            "median_round_wall_s": round(round_wall, 1),
+            "real_time_factor": round(600.0 / round_wall, 1),
+            "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
+            "mean_blocks_collected": st["mean_blocks_collected"],
+            "errors": st["errors"],
+        }
+        print(
+            f"{mission}: {wins}/{len(generated)} generated arenas ({lo:.0%}-{hi:.0%}), legacy "
+            f"{sum(1 for r in legacy if r.get('success'))}/{len(legacy)}; a round in {round_wall:.1f} s wall "
+            f"({600 / round_wall:.0f}x real time, target >= 20x); time to tower / oracle "
+            f"{figures[mission]['median_oracle_ratio']}"
+        )
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
