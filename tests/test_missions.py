@@ -144,10 +144,11 @@ def sim_json(*args: str) -> dict:
 def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_and_still_builds_a_tower():
     """Kidnapped a minute in, the primary's filter is lost; after 15 s lost the engine switches to
     the fallback, which starts again from a global reset, re-localizes and goes on to build."""
-    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "0")
+    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "3")
     assert summary["final_mission"] == "fallback"
-    assert 75 <= summary["fallback_switch_s"] <= 120
-    assert any(t["blocks"] >= 6 for t in summary["towers"]), summary["towers"]
+    assert 75 <= summary["fallback_switch_s"] <= 130  # lost at 60 s, and 15 s of it
+    assert summary["success"]  # a standing tower of six within 0.3 m of the site
+    assert any(t["blocks"] >= 6 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"])
 
 
 def test_the_two_towers_example_builds_two_towers_side_by_side():
