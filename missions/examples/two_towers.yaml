@@ -101,4 +101,9 @@ tree:
                     children:
                       - condition: collision
                       - subtree: collision state
+                - sequence:
+                    name: nowhere to go
+                    children:  # no goal or no plan from here: back off, turn, and choose again
+                      - condition: towers_built < 2
+                      - RecoverFromCollision: {back_up: 0.1}
                 - succeed
