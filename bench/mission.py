@@ -67,7 +67,7 @@ def oracle_seconds(arena) -> float | None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="one arena per mission (under a minute)")
+    parser.add_argument("--quick", action="store_true", help="one arena per mission, 5-minute rounds (under a minute)")
     parser.add_argument("--arenas", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1000, help="first arena seed (arenas unseen in tuning)")
     parser.add_argument("--missions", default="primary,fallback")
@@ -76,7 +76,8 @@ def main() -> None:
     missions = args.missions.split(",")
     arenas = 1 if args.quick else args.arenas
     maps = [] if args.quick else [str(LEGACY / m) for m in CHALLENGE_MAPS if (LEGACY / m).exists()]
-    jobs = make_jobs(missions, arenas, args.seed, maps)
+    duration = 300.0 if args.quick else None  # quick: half rounds, to check the bench runs, not for its figures
+    jobs = make_jobs(missions, arenas, args.seed, maps, duration)
     t0 = time.perf_counter()
     done = [0]
 
@@ -113,7 +114,7 @@ def main() -> None:
             for r in mine
             if r.get("tower_time_s") is not None and r["map"] in oracle
         ]
-        round_wall = statistics.median(r["wall_s"] for r in mine)
+        round_wall = statistics.median(r["wall_s"] for r in mine) * (600.0 / (duration or 600.0))
         figures[mission] = {
             "generated_success_rate": round(wins / len(generated), 3) if generated else None,
             "generated_success_95ci": [round(lo, 3), round(hi, 3)],
