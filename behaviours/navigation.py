@@ -114,13 +114,13 @@ class ChooseSite(Leaf):
         profile = robot_profile(self.ctx)
         back = -profile.hopper.x if profile.hopper is not None else 0.0
         released = self.ctx.services.get("released_towers") or []
+        mask = reachable(self.ctx, pose)
         if self.args.beside_last and released:
-            goal = self._beside(space, released[-1], back)
+            goal = self._beside(space, mask, released[-1], back)
             if goal is not None:
                 self.write("goal", goal)
                 return Status.SUCCESS
         stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach)
-        mask = reachable(self.ctx, pose)
         goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
         if goal is None:
             goal = list(stops[0]) if stops else [x, y, approach]
@@ -128,7 +128,7 @@ class ChooseSite(Leaf):
         self.write("goal", goal)
         return Status.SUCCESS
 
-    def _beside(self, space: CSpace, last: tuple[float, float, float], back: float) -> list[float] | None:
+    def _beside(self, space: CSpace, mask, last: tuple[float, float, float], back: float) -> list[float] | None:
         """A pose from which reversing straight back `back_in` puts the hopper beside the last tower,
         its columns in line with the last's (the hopper's columns lie across the base): the same
         heading, shifted sideways, whichever side is free. Turning near a tower would sweep the hopper
@@ -137,7 +137,6 @@ class ChooseSite(Leaf):
         x, y, h = last
         c, s = math.cos(h), math.sin(h)
         walls = CSpace(robot_map(self.ctx).walls_grid(), robot_profile(self.ctx).footprint_side)
-        mask = reachable(self.ctx, self.read("pose") or [x, y, h])
         for side in (1.0, -1.0):
             tx, ty = x - side * self.args.spacing * s, y + side * self.args.spacing * c
             stop = (tx + back * c, ty + back * s, h)

@@ -8,40 +8,31 @@ from pathlib import Path
 ROOT = Path(__file__).parent.parent
 
 
-def test_engine_bench_quick_prints_its_figures():
+def quick_figures(bench: str, timeout: int = 300) -> dict:
+    """Run bench/BENCH.py --quick and return the JSON object its last line prints."""
     done = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "engine.py"), "--quick"],
+        [sys.executable, str(ROOT / "bench" / f"{bench}.py"), "--quick"],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
         check=True,
     )
-    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_engine_bench_quick_prints_its_figures():
+    figures = quick_figures("engine", timeout=300)
     assert {"tick_ratio_no_trace", "tick_ratio_full_trace", "load_validate_ms"} <= set(figures)
     assert 90 <= figures["tree_nodes"] <= 110 and figures["big_mission_nodes"] >= 500
 
 
 def test_sim_bench_quick_prints_its_figures():
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "sim.py"), "--quick"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    )
-    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    figures = quick_figures("sim", timeout=300)
     assert {"rtf_with_camera_and_sonars", "grid_rays_per_s", "grid_median_error_m"} <= set(figures)
     assert figures["grid_median_error_m"] < 0.02
 
 
 def test_mission_bench_quick_prints_its_figures():
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "mission.py"), "--quick"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=True,
-    )
-    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    figures = quick_figures("mission", timeout=600)
     for mission in ("primary", "fallback"):
         assert {"generated_success_rate", "real_time_factor", "median_oracle_ratio"} <= set(figures[mission])
