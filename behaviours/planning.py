@@ -195,8 +195,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
         from ompl import util as ou
     except ImportError:
         return PlanResult(None, config.algorithm, 0.0, "OMPL is not installed")
-    ou.setLogLevel(ou.LOG_ERROR)  # its warnings (a simplified path "may touch" an obstacle) are checked densely here
-    _seed_ompl(ou, seed)
+    _seed_ompl(ou, seed)  # leaves the log at errors: its warnings (a path "may touch" an obstacle) are checked here
     g = cspace.grid
     space = ob.SE2StateSpace()
     bounds = ob.RealVectorBounds(2)
@@ -250,16 +249,14 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
 
 
-_OMPL_SEEDED = False
-
-
 def _seed_ompl(ou, seed: int) -> None:
-    """OMPL's random numbers are one process-wide stream that can be seeded once, before first use:
-    the first plan of a process seeds it, so a run is repeatable when its plans come in the same order."""
-    global _OMPL_SEEDED
-    if not _OMPL_SEEDED:
-        ou.RNG.setSeed(int(seed) + 1)
-        _OMPL_SEEDED = True
+    """OMPL's random numbers come from one process-wide seed generator. Seeding it again before
+    every plan makes each plan a function of its own seed (which comes from the run's generator),
+    so a run repeats bit for bit even after other runs in the same process. OMPL complains that
+    sampling has started already; the complaint is silenced, the re-seeding does take effect."""
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) + 1)
+    ou.setLogLevel(ou.LOG_ERROR)
 
 
 def _repair(cspace: CSpace, path: list[Pose]) -> list[Pose] | None:

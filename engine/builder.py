@@ -27,6 +27,17 @@ class BuiltTree:
     specs: list[NodeSpec]
     parents: list[int]
 
+    def tick(self) -> set[int]:
+        """Tick the tree once; return the ids of the nodes that were ticked (py_trees yields each)."""
+        index = self._index()
+        return {index[id(node)] for node in self.root.tick() if id(node) in index}
+
+    def _index(self) -> dict[int, int]:
+        cached = getattr(self, "_ids", None)
+        if cached is None:
+            cached = self._ids = {id(node): i for i, node in enumerate(self.nodes)}
+        return cached
+
     def describe(self) -> list[dict]:
         """The tree's shape as plain data (for the trace)."""
         return [

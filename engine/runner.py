@@ -127,9 +127,10 @@ class Engine:
                 values["round_elapsed_s"] = elapsed
                 values["round_remaining_s"] = remaining
                 self.board.set("deploy_due", remaining <= self.mission.round.deploy_before_end_s)
-                self.built.root.tick_once()
+                ticked = self.built.tick()
                 if self.trace is not None:
-                    self.trace.tick(elapsed, tick, self.built, self.board.take_changes(), self.board.decls)
+                    changes = self.board.take_changes()
+                    self.trace.tick(elapsed, tick, self.built, changes, self.board.decls, ticked=ticked)
                 if self.on_tick is not None:
                     self.on_tick(self)
                 status = self.built.root.status

@@ -100,6 +100,7 @@ class Trace:
         self._flushed = time.monotonic()
         self.record_blackboard = blackboard
         self._last: list[str] = []
+        self._last_ticked: list[int] = []
         self._tree_index = -1
         self.closed = False
         self._status = self.channel(TOPIC_STATUS, "shelterbot.TickStatus")
@@ -133,6 +134,7 @@ class Trace:
         self._tree_index += 1
         self._tree.write(t, {"tree": self._tree_index, "mission": mission, "nodes": built.describe()})
         self._last = []
+        self._last_ticked = []
 
     def event(self, t: float, tick: int, event: str, **detail: Any) -> None:
         self._events.write(t, {"tick": tick, "event": event, **detail})
@@ -152,23 +154,37 @@ class Trace:
         )
 
     def tick(
-        self, t: float, tick: int, built: BuiltTree, changes: dict[str, Any], types: dict, halt: bool = False
+        self,
+        t: float,
+        tick: int,
+        built: BuiltTree,
+        changes: dict[str, Any],
+        types: dict,
+        halt: bool = False,
+        ticked: set[int] | None = None,
     ) -> None:
-        """Record one tick; `halt` marks the record made after halting the tree at the end of a tick."""
+        """Record one tick: the statuses that changed and which nodes were ticked, if that changed.
+
+        `halt` marks the record made after halting the tree at the end of a tick (nothing ticked)."""
         statuses = [n.status for n in built.nodes]
+        visited = sorted(ticked or ())
         full = not self._last or tick % self.snapshot_every == 0
         if full:
             everything = {i: _NAMES[st] for i, st in enumerate(statuses)}
-            self._status.write(t, {"tick": tick, "tree": self._tree_index, "full": True, "status": everything})
+            record = {"tick": tick, "tree": self._tree_index, "full": True, "status": everything, "ticked": visited}
+            self._status.write(t, record)
         else:
             pairs = enumerate(zip(statuses, self._last, strict=True))
             diff = {i: _NAMES[st] for i, (st, old) in pairs if st is not old}
-            if diff:
+            if diff or visited != self._last_ticked:
                 record = {"tick": tick, "tree": self._tree_index, "full": False, "status": diff}
+                if visited != self._last_ticked:
+                    record["ticked"] = visited
                 if halt:
                     record["halt"] = True
                 self._status.write(t, record)
         self._last = statuses
+        self._last_ticked = visited
         if changes and self.record_blackboard:
             self._board.write(t, {"tick": tick, "values": changes, "types": {k: types[k].type for k in changes}})
         now = time.monotonic()
@@ -225,6 +241,21 @@ class TraceData:
                 if i < len(current):
                     current[i] = status
             out[msg["tick"]] = list(current)
+        return out
+
+    def ticked(self) -> dict[int, set[int]]:
+        """The ids of the nodes ticked at every recorded tick (traces from before this was recorded
+        give empty sets)."""
+        out: dict[int, set[int]] = {}
+        current: set[int] = set()
+        which = None
+        for _, msg in self.topic(TOPIC_STATUS):
+            if msg["tree"] != which:
+                which = msg["tree"]
+                current = set()
+            if "ticked" in msg:
+                current = set(msg["ticked"])
+            out[msg["tick"]] = set(current)
         return out
 
     def blackboard_at(self, tick: int) -> dict[str, Any]:

@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).parent.parent
 
 
@@ -36,3 +38,10 @@ def test_mission_bench_quick_prints_its_figures():
     figures = quick_figures("mission", timeout=600)
     for mission in ("primary", "fallback"):
         assert {"generated_success_rate", "real_time_factor", "median_oracle_ratio"} <= set(figures[mission])
+
+
+@pytest.mark.skipif(not Path("/usr/bin/chromium").exists(), reason="Debian's chromium is needed")
+def test_viewer_bench_quick_prints_its_figures():
+    figures = quick_figures("viewer", timeout=300)
+    assert {"open_s", "html_mb", "open_ratio_to_baseline"} <= set(figures)
+    assert figures["html_mb"] > 0.1

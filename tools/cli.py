@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..engine.errors import UserError, format_diagnostics
+from .cli_trace import trace_app
 
 app = typer.Typer(
     name="shelterbot",
@@ -24,7 +25,6 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
 app.add_typer(trace_app, name="trace")
 map_app = typer.Typer(help="Show, convert and generate maps.", no_args_is_help=True)
 app.add_typer(map_app, name="map")
@@ -400,33 +400,6 @@ def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str 
             backend.clock.pace_to_wall()
         return backend
     raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, clock")
-
-
-@trace_app.command("info")
-def trace_info(file: Annotated[Path, typer.Argument(help="trace file (.mcap)")]) -> None:
-    """Summarise a trace: channels, ticks, events; says whether the file was closed properly."""
-    from ..engine.trace import TOPIC_STATUS, read_trace
-
-    if not file.exists():
-        raise _fail(UserError.single(str(file), "file", "no such trace file"))
-    data = read_trace(file)
-    table = Table("channel", "schema", "messages")
-    for topic, msgs in sorted(data.messages.items()):
-        table.add_row(topic, data.schemas.get(topic, ""), str(len(msgs)))
-    out.print(table)
-    ticks = [m["tick"] for _, m in data.topic(TOPIC_STATUS)]
-    out.print(f"ticks recorded up to {max(ticks) if ticks else 0}", highlight=False)
-    for e in data.events():
-        out.print(
-            f"  tick {e['tick']}: {e['event']} "
-            + json.dumps({k: v for k, v in e.items() if k not in ("tick", "event")}),
-            highlight=False,
-            markup=False,
-        )
-    if not data.complete:
-        out.print(
-            f"[yellow]the trace was not closed properly (was the run killed?); read up to: {data.error or 'the end'}[/]"
-        )
 
 
 def _load_map_or_exit(file: Path | None, goal_is_site: bool = True):

@@ -29,14 +29,22 @@ def play_round(
     """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result)."""
     from ..engine.runner import Engine
     from ..engine.trace import Trace
+    from ..hal.recording import HalRecorder
+    from ..sim.recorder import WorldRecorder
 
     recorder = None
+    world = backend.world
+    truth = None
     if trace_path is not None:
         recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal_name})
-    world = backend.world
+        HalRecorder(backend, recorder, profile=loaded.robot)
+        if world is not None:
+            truth = WorldRecorder(world, recorder)
     errors: list[float] = []
 
     def localization_error(engine) -> None:  # the estimate against the simulator's truth, every tick
+        if truth is not None:
+            truth.tick(world.time)
         pose = engine.board.values.get("pose") if engine.board is not None else None
         if world is not None and pose is not None:
             x, y, _ = world.pose

@@ -1,0 +1,136 @@
+"""Record what a HAL's devices read and were told, into the run's trace, whatever the backend.
+
+The viewer draws sonar rays and camera frames from these channels, and a replay backend plays them
+back: every reading is recorded when a skill reads it (readings carry the HAL clock's time), every
+actuator command when it is sent. Camera frames go in as JPEG (`foxglove.CompressedImage`), at most
+one per `camera_period_s` so a ten-minute round stays small; a depth frame beside it is not kept.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import cv2
+import numpy as np
+
+from .base import Hal
+
+COMPRESSED_IMAGE_SCHEMA = {
+    "title": "foxglove.CompressedImage",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+        "frame_id": {"type": "string"},
+        "data": {"type": "string", "contentEncoding": "base64"},
+        "format": {"type": "string"},
+    },
+}
+
+# device name -> the methods whose calls are commands (recorded with their arguments)
+_COMMANDS = {
+    "drive": ("set_pwm", "set_velocity", "stop"),
+    "arm": ("command", "stop"),
+    "hopper": ("set_flipper", "set_door"),
+    "channel": ("set_rear_wall",),
+}
+
+
+def stamp(t: float) -> dict[str, int]:
+    """A foxglove `time` from seconds."""
+    sec = math.floor(t)
+    return {"sec": int(sec), "nsec": int((t - sec) * 1e9)}
+
+
+def reading_to_json(reading: Any) -> dict[str, Any]:
+    """A reading dataclass as plain JSON values (NaN becomes null)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(reading):
+        value = getattr(reading, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            value = None
+        elif isinstance(value, tuple):
+            value = [None if isinstance(v, float) and not math.isfinite(v) else v for v in value]
+        out[f.name] = value
+    return out
+
+
+def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "camera") -> dict[str, Any]:
+    """A `foxglove.CompressedImage` message (JSON encoding: the data base64) of an RGB frame."""
+    import base64
+
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError("the frame could not be encoded as JPEG")
+    return {"timestamp": stamp(t), "frame_id": frame_id, "format": "jpeg", "data": base64.b64encode(buf).decode()}
+
+
+class HalRecorder:
+    """Wraps a HAL's devices so that their readings and commands are written to `trace`."""
+
+    def __init__(self, hal: Hal, trace: Any, profile: Any = None, camera_period_s: float = 1.0):
+        self.hal = hal
+        self.trace = trace
+        self.camera_period_s = camera_period_s
+        self._last_frame_t = -math.inf
+        self._channels: dict[str, Any] = {}
+        if profile is not None:  # the figures a viewer needs to draw the robot and its sonar rays
+            self._channel("/robot/profile", "shelterbot.RobotProfile").write(
+                hal.clock.now(), profile.model_dump(mode="json")
+            )
+        for name, device in hal.devices.items():
+            self._wrap(name, device)
+
+    def _channel(self, topic: str, schema: str, body: dict | None = None) -> Any:
+        ch = self._channels.get(topic)
+        if ch is None:
+            ch = self._channels[topic] = self.trace.channel(topic, schema, body)
+        return ch
+
+    def _wrap(self, name: str, device: Any) -> None:
+        read = getattr(device, "read", None)
+        if callable(read):
+            recorder = self._record_frame if name == "camera" else functools.partial(self._record_reading, name)
+
+            @functools.wraps(read)
+            def recorded_read(*args: Any, _read=read, _record=recorder, **kwargs: Any) -> Any:
+                value = _read(*args, **kwargs)
+                _record(value)
+                return value
+
+            device.read = recorded_read
+        for method in _COMMANDS.get(name, ()):
+            original = getattr(device, method, None)
+            if not callable(original):
+                continue
+
+            @functools.wraps(original)
+            def recorded_command(*args: Any, _orig=original, _method=method, _name=name, **kwargs: Any) -> Any:
+                self._channel(f"/hal/{_name}/command", "shelterbot.Command").write(
+                    self.hal.clock.now(), {"command": _method, "args": list(args), **kwargs}
+                )
+                return _orig(*args, **kwargs)
+
+            setattr(device, method, recorded_command)
+
+    def _record_reading(self, name: str, reading: Any) -> None:
+        if dataclasses.is_dataclass(reading):
+            message = reading_to_json(reading)
+            t = message.get("t", self.hal.clock.now())
+        else:
+            t, message = self.hal.clock.now(), {"value": reading}
+        self._channel(f"/hal/{name}", f"shelterbot.{type(reading).__name__}").write(t, message)
+
+    def _record_frame(self, frame: Any) -> None:
+        t = self.hal.clock.now() if frame is None else frame.t
+        self._channel("/hal/camera", "shelterbot.CameraRead").write(
+            t, {"t": t, "dropped": frame is None, "seq": None if frame is None else frame.seq}
+        )
+        if frame is None or t - self._last_frame_t < self.camera_period_s:
+            return
+        self._last_frame_t = t
+        self._channel("/camera/image", "foxglove.CompressedImage", COMPRESSED_IMAGE_SCHEMA).write(
+            t, jpeg_image(t, frame.rgb)
+        )

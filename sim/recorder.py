@@ -1,0 +1,155 @@
+"""Record the simulator's truth into a run's trace, in Foxglove's well-known schemas.
+
+`/sim/scene` (`foxglove.SceneUpdate`) carries the arena once, as entities `walls/prior`,
+`walls/hidden`, `sites` and `fiducials`, then the entity `blocks` (loose blocks, standing and fallen
+stacks) again whenever one moved; `/sim/pose` (`foxglove.PoseInFrame`) the robot's true pose every
+tick. The viewer draws these beside what the robot believed; Foxglove's 3D panel shows them as is.
+Skills never read them: they are the simulator's, for people and for scoring.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..hal.recording import stamp
+from ..maps.model import BLOCK_SIZE_M
+from .camera import COLOURS_RGB
+from .world import SimWorld
+
+LINE_LIST = 2  # foxglove.LinePrimitive type
+_WALL_COLOURS = {"walls/prior": (0.15, 0.15, 0.18, 1.0), "walls/hidden": (0.85, 0.35, 0.1, 1.0)}
+_MOVED_M = 0.005
+
+
+def _colour(rgba: tuple[float, float, float, float]) -> dict[str, float]:
+    return dict(zip("rgba", rgba, strict=True))
+
+
+def _pose(x: float, y: float, z: float = 0.0, theta: float = 0.0) -> dict[str, Any]:
+    half = theta / 2
+    return {
+        "position": {"x": x, "y": y, "z": z},
+        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
+    }
+
+
+def _entity(t: float, entity_id: str, **primitives: Any) -> dict[str, Any]:
+    body: dict[str, Any] = {
+        "timestamp": stamp(t),
+        "frame_id": "map",
+        "id": entity_id,
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [],
+    }
+    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
+        body[kind] = primitives.get(kind, [])
+    return body
+
+
+def _wall_lines(rings: list[list[tuple[float, float]]], rgba: tuple[float, float, float, float]) -> dict[str, Any]:
+    points = []
+    for ring in rings:
+        for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+            points += [{"x": a[0], "y": a[1], "z": 0.0}, {"x": b[0], "y": b[1], "z": 0.0}]
+    return {
+        "type": LINE_LIST,
+        "pose": _pose(0.0, 0.0),
+        "thickness": 0.02,
+        "scale_invariant": False,
+        "points": points,
+        "color": _colour(rgba),
+        "colors": [],
+        "indices": [],
+    }
+
+
+def _cube(x: float, y: float, theta: float, height: float, colour: str, alpha: float = 1.0) -> dict[str, Any]:
+    r, g, b = (c / 255 for c in COLOURS_RGB.get(colour, (128, 128, 128)))
+    return {
+        "pose": _pose(x, y, height / 2, theta),
+        "size": {"x": BLOCK_SIZE_M, "y": BLOCK_SIZE_M, "z": height},
+        "color": _colour((r, g, b, alpha)),
+    }
+
+
+class WorldRecorder:
+    """Writes the arena once and then, each `tick(t)`, the true pose and any block that moved."""
+
+    def __init__(self, world: SimWorld, trace: Any):
+        self.world = world
+        self.scene = trace.channel("/sim/scene", "foxglove.SceneUpdate")
+        self.pose = trace.channel("/sim/pose", "foxglove.PoseInFrame")
+        self._last_blocks: list[tuple] | None = None
+        self._arena(0.0)
+
+    def _arena(self, t: float) -> None:
+        arena = self.world.arena
+        b = arena.bounds
+        border = [[(b.xmin, b.ymin), (b.xmax, b.ymin), (b.xmax, b.ymax), (b.xmin, b.ymax)]]
+        prior = border + arena.walls(include_hidden=False)
+        hidden = [list(map(tuple, poly)) for poly in arena.hidden_walls] if arena.hidden_walls else []
+        sites = [
+            {
+                "pose": _pose(s.x, s.y),
+                "size": {"x": 0.6, "y": 0.6, "z": 0.001},
+                "color": _colour((0.2, 0.7, 0.3, 0.35)),
+            }
+            for s in arena.sites
+        ]
+        fiducials = [
+            {
+                "pose": _pose(f.x, f.y, 0.3),
+                "size": {"x": 2 * f.top_radius, "y": 2 * f.top_radius, "z": 2 * f.top_radius},
+                "color": _colour((*(c / 255 for c in COLOURS_RGB.get(f.top_colour, (128, 128, 128))), 1.0)),
+            }
+            for f in arena.fiducials
+        ]
+        entities = [
+            _entity(t, "walls/prior", lines=[_wall_lines(prior, _WALL_COLOURS["walls/prior"])]),
+            _entity(t, "walls/hidden", lines=[_wall_lines(hidden, _WALL_COLOURS["walls/hidden"])] if hidden else []),
+            _entity(t, "sites", cubes=sites),
+            _entity(t, "fiducials", spheres=fiducials),
+        ]
+        self.scene.write(t, {"deletions": [], "entities": entities})
+
+    def _blocks_now(self) -> list[tuple]:
+        out = []
+        for block in self.world.blocks.values():
+            x, y = block.body.position
+            out.append(("block", block.colour, float(x), float(y), float(block.body.angle), block.size))
+        for stack in self.world.stacks:
+            x, y = stack.body.position
+            kind = "stack" if stack.standing else "fallen"
+            out.append((kind, ",".join(stack.colours), float(x), float(y), float(stack.body.angle), len(stack.colours)))
+        return out
+
+    def _moved(self, now: list[tuple]) -> bool:
+        last = self._last_blocks
+        if last is None or len(last) != len(now):
+            return True
+        for a, b in zip(last, now, strict=True):
+            if a[0] != b[0] or a[1] != b[1] or math.hypot(a[2] - b[2], a[3] - b[3]) > _MOVED_M:
+                return True
+        return False
+
+    def tick(self, t: float) -> None:
+        x, y, theta = self.world.pose
+        self.pose.write(t, {"timestamp": stamp(t), "frame_id": "map", "pose": _pose(x, y, 0.0, theta)})
+        now = self._blocks_now()
+        if not self._moved(now):
+            return
+        self._last_blocks = now
+        cubes = []
+        for kind, colours, bx, by, angle, size in now:
+            if kind == "block":
+                cubes.append(_cube(bx, by, angle, BLOCK_SIZE_M * size, colours))
+            else:  # a stack: its colours bottom up; fallen ones drawn flat and faded
+                names = colours.split(",")
+                height = BLOCK_SIZE_M * (len(names) if kind == "stack" else 1)
+                cubes.append(_cube(bx, by, angle, height, names[0], 1.0 if kind == "stack" else 0.4))
+        metadata = [{"key": f"{i}", "value": f"{k}:{c}"} for i, (k, c, *_rest) in enumerate(now)]
+        entity = _entity(t, "blocks", cubes=cubes)
+        entity["metadata"] = metadata
+        self.scene.write(t, {"deletions": [], "entities": [entity]})

@@ -1,0 +1,200 @@
+"""`shelterbot trace ...`: read run traces (MCAP) in the terminal, as an HTML page or an animation."""
+
+from __future__ import annotations
+
+import json
+import sys
+import webbrowser
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.tree import Tree
+
+from ..engine.errors import UserError, format_diagnostics
+
+trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
+out = Console()
+err = Console(stderr=True)
+
+TraceFile = Annotated[Path, typer.Argument(help="trace file (.mcap)")]
+_STYLE = {"success": "green", "failure": "red", "running": "yellow", "not ticked": "dim", "invalid": "dim"}
+
+
+def _read(file: Path):
+    from ..engine.trace import read_trace
+
+    if not file.exists():
+        problem = UserError.single(str(file), "file", "no such trace file")
+        print(format_diagnostics(problem.diagnostics), file=sys.stderr)
+        raise typer.Exit(2)
+    data = read_trace(file)
+    if not data.trees():
+        problem = UserError.single(
+            str(file), "not-a-trace", "this file holds no shelterbot tree", "give a trace written by shelterbot run"
+        )
+        print(format_diagnostics(problem.diagnostics), file=sys.stderr)
+        raise typer.Exit(2)
+    if not data.complete:
+        err.print(f"[yellow]note: {file} was not closed properly (the run was killed?); read up to its last record[/]")
+    return data
+
+
+@trace_app.command("info")
+def trace_info(file: TraceFile) -> None:
+    """Summarise a trace: channels, ticks, events; says whether the file was closed properly."""
+    from ..engine.trace import TOPIC_STATUS
+
+    data = _read(file)
+    table = Table("channel", "schema", "messages")
+    for topic, msgs in sorted(data.messages.items()):
+        table.add_row(topic, data.schemas.get(topic, ""), str(len(msgs)))
+    out.print(table)
+    ticks = [m["tick"] for _, m in data.topic(TOPIC_STATUS)]
+    out.print(f"ticks recorded up to {max(ticks) if ticks else 0}", highlight=False)
+    for e in data.events():
+        detail = json.dumps({k: v for k, v in e.items() if k not in ("tick", "event")})
+        out.print(f"  tick {e['tick']}: {e['event']} {detail}", highlight=False, markup=False)
+
+
+@trace_app.command("show")
+def trace_show(
+    file: TraceFile,
+    tick: Annotated[int | None, typer.Option(help="the tick to show (default: the last)")] = None,
+) -> None:
+    """The tree at a tick: each node's status, or 'not ticked', and the blackboard then."""
+    from .trace_report import Timeline
+
+    timeline = Timeline.of(_read(file))
+    at = timeline.last_tick if tick is None else tick
+    if not 0 <= at <= timeline.last_tick:
+        raise typer.BadParameter(f"the trace has ticks 0 to {timeline.last_tick}", param_hint="--tick")
+    state = timeline.at(at)
+    if state is None:
+        out.print(f"nothing recorded by tick {at}")
+        return
+    nodes = state.tree["nodes"]
+    out.print(f"[bold]{state.tree.get('mission', '?')}[/] at tick {at} ({at * timeline.period_s:.1f} s)")
+    branches: dict[int, Tree] = {}
+    root = None
+    for node in nodes:
+        i = node["id"]
+        status = state.status[i] if i in state.ticked or not state.ticked else "not ticked"
+        if status == "invalid":
+            status = "not ticked"
+        kind = "" if node["kind"] == node["name"] else f"{node['kind']} · "
+        where = f"{Path(node['file']).name}:{node['line']}"
+        label = f"[{_STYLE[status]}]{node['name']}[/] [dim]{kind}{status} · {where}[/]"
+        if node["parent"] < 0 or node["parent"] not in branches:
+            root = branches[i] = Tree(label)
+        else:
+            branches[i] = branches[node["parent"]].add(label)
+    if root is not None:
+        out.print(root)
+    board = timeline.blackboard_at(at)
+    if board:
+        table = Table("key", "value", title="blackboard")
+        for key in sorted(board):
+            text = json.dumps(board[key])
+            table.add_row(key, text if len(text) < 100 else text[:99] + "…")
+        out.print(table)
+
+
+@trace_app.command("stats")
+def trace_stats(
+    file: TraceFile,
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+) -> None:
+    """Per node: ticks that returned success / failure / running and the time spent running; nodes
+    never ticked are listed apart (branch coverage)."""
+    from .trace_report import Timeline, node_stats
+
+    timeline = Timeline.of(_read(file))
+    rows = node_stats(timeline)
+    never = [r for r in rows if r.ticked == 0]
+    if as_json:
+        print(
+            json.dumps(
+                {
+                    "nodes": [
+                        {
+                            **{k: r.node[k] for k in ("id", "name", "kind", "file", "line")},
+                            "tree": r.tree,
+                            **r.ticks,
+                            "running_s": round(r.running_s, 3),
+                        }
+                        for r in rows
+                    ],
+                    "never_ticked": [r.node["name"] for r in never],
+                    "coverage": round(1 - len(never) / max(len(rows), 1), 4),
+                }
+            )
+        )
+        return
+    table = Table("tree", "node", "kind", "line", "success", "failure", "running", "running s", title=str(file))
+    for r in rows:
+        if r.ticked:
+            table.add_row(
+                str(r.tree), r.node["name"], r.node["kind"], str(r.node["line"]),
+                str(r.ticks["success"]), str(r.ticks["failure"]), str(r.ticks["running"]), f"{r.running_s:.1f}",
+            )  # fmt: skip
+    out.print(table)
+    covered = len(rows) - len(never)
+    out.print(f"{covered} of {len(rows)} nodes ticked ({covered / max(len(rows), 1):.0%})", highlight=False)
+    if never:
+        out.print("never ticked:", highlight=False)
+        for r in never:
+            out.print(f"  {r.node['name']} ({r.node['kind']}, line {r.node['line']})", highlight=False, markup=False)
+
+
+@trace_app.command("diff")
+def trace_diff(
+    a: Annotated[Path, typer.Argument(help="the first trace")],
+    b: Annotated[Path, typer.Argument(help="the second trace")],
+    blackboard: Annotated[bool, typer.Option(help="compare blackboard writes too")] = True,
+) -> None:
+    """The first tick where two runs diverge, and how. Exit status 1 when they do."""
+    from .trace_report import first_divergence
+
+    found = first_divergence(_read(a), _read(b), blackboard=blackboard)
+    if found is None:
+        out.print("the two runs agree at every tick")
+        return
+    out.print(f"the runs diverge at tick {found.tick} ({found.what}):", highlight=False)
+    for line in found.details[:20]:
+        out.print(f"  {line}", highlight=False, markup=False)
+    raise typer.Exit(1)
+
+
+@trace_app.command("view")
+def trace_view(
+    file: TraceFile,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="the page (default: beside the trace)")] = None,
+    open_: Annotated[bool, typer.Option("--open", help="open the page in a browser")] = False,
+) -> None:
+    """Write one self-contained HTML page of the run: timeline, tree, map, camera, blackboard, plots."""
+    from .viewer import write_page
+
+    page = write_page(_read(file), output or file.with_suffix(".html"))
+    out.print(f"wrote {page} ({page.stat().st_size / 1e6:.1f} MB)", highlight=False)
+    if open_:
+        webbrowser.open(page.resolve().as_uri())
+
+
+@trace_app.command("export")
+def trace_export(
+    file: TraceFile,
+    output: Annotated[Path, typer.Option("-o", "--output", help="run.gif or run.mp4")],
+    fps: Annotated[int, typer.Option(help="frames per second of the animation", min=1, max=60)] = 10,
+    speed: Annotated[float, typer.Option(help="seconds of the run per second of animation", min=0.1)] = 10.0,
+    width: Annotated[int, typer.Option(help="width in pixels", min=120, max=2000)] = 480,
+) -> None:
+    """The map view as an animation (GIF or MP4) for reports."""
+    from .trace_export import export_animation
+
+    if output.suffix.lower() not in (".gif", ".mp4"):
+        raise typer.BadParameter("the output must end in .gif or .mp4", param_hint="--output")
+    frames = export_animation(_read(file), output, fps=fps, speed=speed, width=width)
+    out.print(f"wrote {output} ({frames} frames, {output.stat().st_size / 1e6:.1f} MB)", highlight=False)
