@@ -115,6 +115,10 @@ class Engine:
                 if self._stop_reason is not None:
                     outcome, reason = "stopped", self._stop_reason
                     break
+                fault = self.hal.health()
+                if fault is not None:
+                    outcome, reason = "stopped", fault
+                    break
                 if elapsed >= self.duration - 1e-9:
                     outcome, reason = "round_end", f"the round's {self.duration:g} s are over"
                     break

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, Footer, Message, Schema
+from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -214,6 +214,7 @@ class TraceData:
     schemas: dict[str, str] = field(default_factory=dict)
     complete: bool = False
     error: str = ""
+    metadata: dict[str, str] = field(default_factory=dict)  # the run's: mission, seed, hal, map
 
     def topic(self, name: str) -> list[tuple[float, Any]]:
         return self.messages.get(name, [])
@@ -284,6 +285,8 @@ def read_trace(path: str | Path) -> TraceData:
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id, str(record.channel_id))
                     data.messages.setdefault(topic, []).append((record.log_time / 1e9, json.loads(record.data)))
+                elif isinstance(record, Metadata) and record.name == "run":
+                    data.metadata.update(record.metadata)
                 elif isinstance(record, Footer):
                     data.complete = True
         except (McapError, EOFError, ValueError, OSError) as exc:

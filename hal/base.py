@@ -20,6 +20,14 @@ class Hal:
     name: str = "hal"
     world: Any = None  # the simulated world behind a sim backend: truth for scoring and tests, never for skills
 
+    def health(self) -> str | None:
+        """Why the backend cannot go on (the board is gone), or None; the engine stops on a reason."""
+        return None
+
+    def stats(self) -> dict[str, Any]:
+        """Figures of the link to the robot for the run's summary (frames, corrupt frames, ...)."""
+        return {}
+
     def stop_all(self) -> None:
         for device in self.devices.values():
             stop = getattr(device, "stop", None)

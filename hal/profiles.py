@@ -41,6 +41,13 @@ class DriveSpec(_Spec):
     traction_force_n: float = Field(30.0, gt=0)
     speed_limit: float = Field(0.4, gt=0)
 
+    def pwm_for(self, wheel_speed: float) -> float:
+        """Open loop: the PWM that gives this wheel speed (rad/s) in steady state, past the deadband."""
+        if abs(wheel_speed) < 1e-6:
+            return 0.0
+        frac = min(1.0, abs(wheel_speed) / self.max_wheel_speed)
+        return math.copysign(self.deadband_pwm + frac * (self.pwm_max - self.deadband_pwm), wheel_speed)
+
 
 class SonarMount(_Spec):
     name: str

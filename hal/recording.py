@@ -67,13 +67,42 @@ def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "ca
     return {"timestamp": stamp(t), "frame_id": frame_id, "format": "jpeg", "data": base64.b64encode(buf).decode()}
 
 
+def lossless_frame(frame: Any) -> dict[str, Any]:
+    """A camera frame exactly: RGB as PNG, depth as its float32 metres (little-endian), base64."""
+    import base64
+
+    ok, rgb = cv2.imencode(".png", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise ValueError("the frame could not be encoded as PNG")
+    out: dict[str, Any] = {"t": frame.t, "seq": frame.seq, "rgb_png": base64.b64encode(rgb).decode(), "depth_f32": None}
+    if frame.depth is not None:
+        depth = np.ascontiguousarray(frame.depth, dtype="<f4")
+        out["depth_f32"] = base64.b64encode(depth.tobytes()).decode()
+        out["shape"] = list(depth.shape)
+    return out
+
+
+def decode_lossless_frame(message: dict[str, Any]) -> tuple[np.ndarray, np.ndarray | None]:
+    import base64
+
+    bgr = cv2.imdecode(np.frombuffer(base64.b64decode(message["rgb_png"]), np.uint8), cv2.IMREAD_COLOR)
+    depth = None
+    if message.get("depth_f32"):
+        raw = np.frombuffer(base64.b64decode(message["depth_f32"]), dtype="<f4")
+        depth = raw.reshape(message["shape"]).astype(np.float32)
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), depth
+
+
 class HalRecorder:
     """Wraps a HAL's devices so that their readings and commands are written to `trace`."""
 
-    def __init__(self, hal: Hal, trace: Any, profile: Any = None, camera_period_s: float = 1.0):
+    def __init__(
+        self, hal: Hal, trace: Any, profile: Any = None, camera_period_s: float = 1.0, every_frame: bool = False
+    ):
         self.hal = hal
         self.trace = trace
         self.camera_period_s = camera_period_s
+        self.every_frame = every_frame  # lossless, with depth, on /camera/frames: what replay needs
         self._last_frame_t = -math.inf
         self._channels: dict[str, Any] = {}
         if profile is not None:  # the figures a viewer needs to draw the robot and its sonar rays
@@ -128,6 +157,8 @@ class HalRecorder:
         self._channel("/hal/camera", "shelterbot.CameraRead").write(
             t, {"t": t, "dropped": frame is None, "seq": None if frame is None else frame.seq}
         )
+        if frame is not None and self.every_frame:
+            self._channel("/camera/frames", "shelterbot.CameraFrame").write(t, lossless_frame(frame))
         if frame is None or t - self._last_frame_t < self.camera_period_s:
             return
         self._last_frame_t = t

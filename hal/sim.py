@@ -3,7 +3,6 @@ simulated clock whose waiting steps the physics. Sensors are sampled when read."
 
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 from ..maps.model import ArenaMap
@@ -28,15 +27,7 @@ class SimDrive:
 
     def set_velocity(self, left: float, right: float) -> None:
         """Open-loop: the PWM that gives this wheel speed in steady state (through the deadband)."""
-        d = self.drive
-
-        def pwm(w: float) -> float:
-            if abs(w) < 1e-6:
-                return 0.0
-            frac = min(1.0, abs(w) / d.max_wheel_speed)
-            return math.copysign(d.deadband_pwm + frac * (d.pwm_max - d.deadband_pwm), w)
-
-        self.world.motors.pwm = [pwm(left), pwm(right)]
+        self.world.motors.pwm = [self.drive.pwm_for(left), self.drive.pwm_for(right)]
 
     def stop(self) -> None:
         self.world.motors.pwm = [0.0, 0.0]

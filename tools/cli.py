@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..engine.errors import UserError, format_diagnostics
+from .cli_robot import register as register_robot_commands
 from .cli_trace import trace_app
 
 app = typer.Typer(
@@ -26,6 +27,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(trace_app, name="trace")
+register_robot_commands(app)
 map_app = typer.Typer(help="Show, convert and generate maps.", no_args_is_help=True)
 app.add_typer(map_app, name="map")
 out = Console()
@@ -179,11 +181,23 @@ def run(
         Path | None, typer.Option("--mission", help="the mission file to start from (same as MISSION)")
     ] = None,
     hal: Annotated[
-        str, typer.Option(help="backend: sim (the simulated robot) or clock (built-in leaves only)")
+        str,
+        typer.Option(
+            help="backend: sim (the simulated robot), serial:PORT?baud=N (the board, or the board emulator),"
+            " or clock (built-in leaves only)"
+        ),
     ] = "sim",
     map_file: Annotated[
-        Path | None, typer.Option("--map", help="arena for --hal sim (default: the bundled one)")
+        Path | None,
+        typer.Option("--map", help="arena for --hal sim; the prior map for serial (default: the bundled one)"),
     ] = None,
+    camera: Annotated[
+        str | None,
+        typer.Option(help="camera for --hal serial: opencv:INDEX, opencv:FILE, opencv:URL, openni2, trace:RUN.mcap"),
+    ] = None,
+    record_frames: Annotated[
+        bool, typer.Option("--record-frames", help="record every camera frame losslessly (for an exact replay)")
+    ] = False,
     faults: Annotated[str | None, typer.Option(help="sim faults, e.g. sonar_dropout=0.2,kidnap_at_s=120")] = None,
     realtime: Annotated[bool, typer.Option(help="pace the run to the wall clock")] = False,
     seed: Annotated[int, typer.Option(help="seed of every random number generator")] = 0,
@@ -213,6 +227,8 @@ def run(
         as_json,
         quiet,
         overrides,
+        camera,
+        record_frames,
     )
 
 
@@ -226,6 +242,9 @@ def sim(
     trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
     no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
     realtime: Annotated[bool, typer.Option(help="pace the simulation to the wall clock")] = False,
+    record_frames: Annotated[
+        bool, typer.Option("--record-frames", help="record every camera frame losslessly (for an exact replay)")
+    ] = False,
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
@@ -234,20 +253,51 @@ def sim(
     the site, time used, the fallback switch, localization error against the truth. Exit 0 when a
     standing tower of six stands within 0.3 m of the site, 1 when not, 2 on bad input."""
     _execute(
-        mission, "sim", map_file, faults, realtime, seed, duration, 10.0, trace, no_trace, as_json, quiet, overrides
+        mission,
+        "sim",
+        map_file,
+        faults,
+        realtime,
+        seed,
+        duration,
+        10.0,
+        trace,
+        no_trace,
+        as_json,
+        quiet,
+        overrides,
+        None,
+        record_frames,
     )
 
 
 def _execute(
-    mission, hal, map_file, faults, realtime, seed, duration, rate, trace, no_trace, as_json, quiet, overrides
+    mission,
+    hal,
+    map_file,
+    faults,
+    realtime,
+    seed,
+    duration,
+    rate,
+    trace,
+    no_trace,
+    as_json,
+    quiet,
+    overrides,
+    camera=None,
+    record_frames=False,
 ) -> None:
     from ..engine.loader import load_mission, parse_overrides
     from .rounds import play_round
 
     path = mission or bundled_mission("primary.yaml")
+    prior = None
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
-        backend = _make_hal(hal, loaded, map_file, seed, faults, realtime)
+        if hal.startswith("serial:"):
+            prior = _load_map_or_exit(map_file).prior()
+        backend = _make_hal(hal, loaded, map_file, seed, faults, realtime, camera)
     except UserError as exc:
         raise _fail(exc) from None
     if not quiet:
@@ -255,8 +305,22 @@ def _execute(
     trace_path = None
     if not no_trace:
         trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
-    map_label = str(map_file) if map_file else "bundled:default"
-    summary, result = play_round(loaded, backend, seed, map_label, duration, rate, trace_path, hal)
+    map_label = str(map_file.resolve()) if map_file else "bundled:default"
+    try:
+        summary, result = play_round(
+            loaded,
+            backend,
+            seed,
+            map_label,
+            duration,
+            rate,
+            trace_path,
+            hal,
+            prior_map=prior,
+            record_frames=record_frames,
+        )
+    finally:
+        backend.close()  # the serial backend sends STOP and closes the port
     succeeded = bool(summary["success"])
     if as_json:
         print(json.dumps(summary))
@@ -383,12 +447,20 @@ def batch(
     raise typer.Exit(1 if failed or len(rows) < len(jobs) else 0)
 
 
-def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool):
+def _make_hal(
+    name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool, camera: str | None = None
+):
     """The HAL backend named on the command line, for this mission's robot."""
     from ..hal.base import clock_only_hal
 
     if name == "clock":
         return clock_only_hal(realtime)
+    if name.startswith("serial:"):
+        from ..hal.cameras import open_camera
+        from ..hal.serial_backend import make_serial_hal
+
+        device = open_camera(camera, mission.robot) if camera else None
+        return make_serial_hal(name, mission.robot, device)
     if name == "sim":
         from ..hal.sim import make_sim_hal
         from ..maps.io import load_map
@@ -399,7 +471,9 @@ def _make_hal(name: str, mission, map_file: Path | None, seed: int, faults: str 
         if realtime:
             backend.clock.pace_to_wall()
         return backend
-    raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, clock")
+    raise UserError.single(
+        "--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, serial:PORT?baud=N, clock"
+    )
 
 
 def _load_map_or_exit(file: Path | None, goal_is_site: bool = True):

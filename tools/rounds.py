@@ -25,8 +25,12 @@ def play_round(
     trace_path: Path | None = None,
     hal_name: str = "sim",
     handle_signals: bool = True,
+    prior_map: Any = None,
+    record_frames: bool = False,
 ) -> tuple[dict[str, Any], Any]:
-    """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result)."""
+    """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result).
+
+    The prior map is the simulated arena's when there is one, else `prior_map` (the real robot's)."""
     from ..engine.runner import Engine
     from ..engine.trace import Trace
     from ..hal.recording import HalRecorder
@@ -36,8 +40,9 @@ def play_round(
     world = backend.world
     truth = None
     if trace_path is not None:
-        recorder = Trace(trace_path, metadata={"mission": loaded.display, "seed": seed, "hal": hal_name})
-        HalRecorder(backend, recorder, profile=loaded.robot)
+        metadata = {"mission": loaded.display, "seed": seed, "hal": hal_name, "map": map_label, "rate_hz": rate_hz}
+        recorder = Trace(trace_path, metadata=metadata)
+        HalRecorder(backend, recorder, profile=loaded.robot, every_frame=record_frames)
         if world is not None:
             truth = WorldRecorder(world, recorder)
     errors: list[float] = []
@@ -57,7 +62,7 @@ def play_round(
         rate_hz=rate_hz,
         seed=seed,
         duration_s=duration,
-        prior_map=world.arena.prior() if world is not None else None,
+        prior_map=world.arena.prior() if world is not None else prior_map,
         on_tick=localization_error,
     )
     with engine.signals() if handle_signals else contextlib.nullcontext():
@@ -77,6 +82,9 @@ def play_round(
     }
     if world is not None:
         summary.update(sim_score(world, errors))
+    link = backend.stats()
+    if link:
+        summary["link"] = link
     return summary, result
 
 

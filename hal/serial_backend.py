@@ -1,0 +1,350 @@
+"""The HAL backend for the real robot: the board protocol over pyserial.
+
+Addressed as `serial:/dev/ttyUSB0?baud=115200` (options: `baud`, `reconnect_s`, the time to wait
+for a replugged board before giving up, and `hello_s`). A reader thread decodes the board's
+sensor reports, stamps each with the HAL clock when it arrives, and counts corrupt frames; a
+heartbeat goes out every 100 ms so the board's 250 ms watchdog stays quiet while the mission runs.
+When the port fails (an unplug), the link reopens it for `reconnect_s`; past that the HAL reports a
+fault, which stops the run. Every exit path sends STOP: `stop_all` on the engine's way out and
+`close` after it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+from urllib.parse import parse_qs, urlsplit
+
+import serial
+
+from ..engine.errors import UserError
+from .base import Hal
+from .clock import WallClock
+from .interfaces import ArmState, BumperReading, EncoderReading, HopperState, SonarReading
+from .profiles import RobotProfile
+from .protocol import (
+    BUMP_LEFT,
+    BUMP_RIGHT,
+    GRIPPER_SWITCH,
+    NO_RANGE_MM,
+    WATCHDOG_TRIPPED,
+    Decoder,
+    Encoder,
+    Hello,
+    HelloAck,
+    Msg,
+    Sensors,
+    Servo,
+    Servos,
+    WheelPwm,
+)
+
+HEARTBEAT_S = 0.1
+
+
+@dataclass(frozen=True)
+class SerialAddress:
+    port: str
+    baud: int = 115200
+    reconnect_s: float = 5.0
+    hello_s: float = 3.0
+
+
+def parse_address(text: str) -> SerialAddress:
+    """`serial:PORT?baud=N&reconnect_s=S`; a bad address is a user error naming what to write."""
+    hint = "write it as serial:/dev/ttyUSB0?baud=115200"
+    if not text.startswith("serial:"):
+        raise UserError.single("--hal", "bad-hal", f"'{text}' is not a serial address", hint)
+    parts = urlsplit(text[len("serial:") :])
+    if not parts.path:
+        raise UserError.single("--hal", "bad-hal", "the serial address names no port", hint)
+    options = {k: v[-1] for k, v in parse_qs(parts.query, keep_blank_values=True).items()}
+    known = {"baud": int, "reconnect_s": float, "hello_s": float}
+    values: dict[str, Any] = {}
+    for key, value in options.items():
+        if key not in known:
+            raise UserError.single("--hal", "bad-hal", f"unknown serial option '{key}'", f"known: {', '.join(known)}")
+        try:
+            values[key] = known[key](value)
+        except ValueError:
+            raise UserError.single("--hal", "bad-hal", f"serial option {key}={value!r} is not a number", hint) from None
+    return SerialAddress(parts.path, **values)
+
+
+class LinkLost(RuntimeError):
+    """The board did not come back within the reconnection time."""
+
+
+class BoardLink:
+    """The serial port, its reader and heartbeat threads, and the board's latest report."""
+
+    def __init__(self, address: SerialAddress, clock: WallClock, opener=serial.Serial):
+        self.address = address
+        self.clock = clock
+        self._opener = opener
+        self._port: serial.Serial | None = None
+        self._lock = threading.Lock()
+        self._encoder = Encoder()
+        self.decoder = Decoder()
+        self.board: HelloAck | None = None
+        self.latest: Sensors | None = None
+        self.latest_t = -math.inf
+        self.reports = 0
+        self.reconnections = 0
+        self.events: list[str] = []
+        self.fault: str | None = None
+        self.connected = threading.Event()
+        self._hello = threading.Event()
+        self._closing = False
+        self._open()
+        self._threads = [
+            threading.Thread(target=self._read_loop, name="board-reader", daemon=True),
+            threading.Thread(target=self._heartbeat_loop, name="board-heartbeat", daemon=True),
+        ]
+        for thread in self._threads:
+            thread.start()
+        if not self._hello.wait(address.hello_s):
+            self.close()
+            raise UserError.single(
+                address.port,
+                "no-board",
+                f"no board answered on {address.port} within {address.hello_s:g} s",
+                "check the cable and the baud rate, or start `shelterbot board-emulator`",
+            )
+
+    def _open(self) -> None:
+        try:
+            self._port = self._opener(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
+        except (serial.SerialException, OSError) as exc:
+            raise UserError.single(self.address.port, "no-port", f"cannot open {self.address.port}: {exc}") from None
+        self.connected.set()
+        self.send(Msg.HELLO, Hello())
+
+    def send(self, kind: Msg, message=None) -> bool:
+        """Send one frame; False when the port is down (the caller's command is lost, as on a cable)."""
+        with self._lock:
+            port = self._port
+            if port is None:
+                return False
+            try:
+                port.write(self._encoder.encode(kind, message))
+                return True
+            except (serial.SerialException, OSError):
+                self._lost()
+                return False
+
+    def _lost(self) -> None:
+        if self._port is not None:
+            try:
+                self._port.close()
+            except (serial.SerialException, OSError):
+                pass
+            self._port = None
+            self.connected.clear()
+
+    def _read_loop(self) -> None:
+        while not self._closing:
+            port = self._port
+            if port is None:
+                self._reconnect()
+                continue
+            try:
+                data = port.read(max(1, port.in_waiting))
+            except (serial.SerialException, OSError, TypeError):
+                with self._lock:
+                    self._lost()
+                continue
+            if not data:
+                continue
+            t = self.clock.now()
+            for kind, _seq, message in self.decoder.feed(data):
+                if kind == Msg.SENSORS:
+                    self.latest, self.latest_t = message, t
+                    self.reports += 1
+                elif kind == Msg.HELLO_ACK:
+                    self.board = message
+                    self._hello.set()
+                elif kind == Msg.EVENT:
+                    self.events.append(message.text)
+
+    def _reconnect(self) -> None:
+        deadline = time.monotonic() + self.address.reconnect_s
+        while not self._closing and time.monotonic() < deadline:
+            time.sleep(0.1)
+            try:
+                port = self._opener(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
+            except (serial.SerialException, OSError):
+                continue
+            with self._lock:
+                self._port = port
+                self.decoder.resync()  # drop the half frame the unplug cut
+            self.connected.set()
+            self.reconnections += 1
+            self.send(Msg.HELLO, Hello())
+            return
+        if not self._closing:
+            self.fault = f"the board on {self.address.port} was unplugged and did not come back"
+            self._closing = True
+
+    def _heartbeat_loop(self) -> None:
+        while not self._closing:
+            time.sleep(HEARTBEAT_S)
+            if self._port is not None:
+                self.send(Msg.HEARTBEAT)
+
+    def report(self) -> tuple[float, Sensors]:
+        """The newest sensor report and when it came; waits for the first one."""
+        deadline = time.monotonic() + 2.0
+        while self.latest is None and time.monotonic() < deadline and self.fault is None:
+            time.sleep(0.01)
+        if self.latest is None:
+            raise RuntimeError(self.fault or "no sensor report from the board")
+        return self.latest_t, self.latest
+
+    def close(self) -> None:
+        if self._port is not None:
+            self.send(Msg.STOP)
+        self._closing = True
+        for thread in getattr(self, "_threads", []):
+            if thread is not threading.current_thread():
+                thread.join(timeout=1.0)
+        with self._lock:
+            self._lost()
+
+
+class _Device:
+    def __init__(self, link: BoardLink, profile: RobotProfile):
+        self.link = link
+        self.profile = profile
+
+
+class SerialDrive(_Device):
+    def set_pwm(self, left: int, right: int) -> None:
+        m = self.profile.drive.pwm_max
+        self.link.send(Msg.WHEEL_PWM, WheelPwm(int(max(-m, min(m, left))), int(max(-m, min(m, right)))))
+
+    def set_velocity(self, left: float, right: float) -> None:
+        self.set_pwm(round(self.profile.drive.pwm_for(left)), round(self.profile.drive.pwm_for(right)))
+
+    def stop(self) -> None:
+        self.link.send(Msg.WHEEL_PWM, WheelPwm(0, 0))
+
+
+class SerialEncoders(_Device):
+    def read(self) -> EncoderReading:
+        t, r = self.link.report()
+        return EncoderReading(t, r.left_ticks, r.right_ticks)
+
+
+class SerialSonars(_Device):
+    def __init__(self, link: BoardLink, profile: RobotProfile):
+        super().__init__(link, profile)
+        self.mounts = tuple(profile.sonars)
+        self.names = tuple(m.name for m in profile.sonars)
+
+    def read(self) -> SonarReading:
+        t, r = self.link.report()
+        ranges = tuple(math.nan if mm == NO_RANGE_MM else mm / 1000 for mm in r.sonar_mm[: len(self.names)])
+        return SonarReading(t, self.names, ranges + (math.nan,) * (len(self.names) - len(ranges)))
+
+
+class SerialBumpers(_Device):
+    def read(self) -> BumperReading:
+        t, r = self.link.report()
+        return BumperReading(t, bool(r.flags & BUMP_LEFT), bool(r.flags & BUMP_RIGHT), bool(r.flags & GRIPPER_SWITCH))
+
+
+class SerialArm(_Device):
+    def command(self, shoulder_us: float, elbow_us: float, gripper_us: float) -> None:
+        pulses = ((Servo.SHOULDER, shoulder_us), (Servo.ELBOW, elbow_us), (Servo.GRIPPER, gripper_us))
+        self.link.send(Msg.SERVOS, Servos(tuple((int(c), round(us)) for c, us in pulses)))
+
+    def read(self) -> ArmState:
+        t, r = self.link.report()
+        s, e, g = (*r.servos_us, 0, 0, 0)[:3]
+        return ArmState(t, float(s), float(e), float(g), bool(r.flags & GRIPPER_SWITCH))
+
+    def stop(self) -> None:
+        """Hold where the servos are now."""
+        _, r = self.link.report()
+        if len(r.servos_us) >= 3:
+            self.command(*r.servos_us[:3])
+
+
+class SerialHopper(_Device):
+    def set_flipper(self, position: Literal["A", "B"]) -> None:
+        h = self.profile.hopper
+        us = h.flipper_a_us if position == "A" else h.flipper_b_us
+        self.link.send(Msg.SERVOS, Servos(((int(Servo.FLIPPER), round(us)),)))
+
+    def set_door(self, open_: bool) -> None:
+        h = self.profile.hopper
+        us = h.door_open_us if open_ else h.door_closed_us
+        self.link.send(Msg.SERVOS, Servos(((int(Servo.DOOR), round(us)),)))
+
+    def read(self) -> HopperState:
+        t, r = self.link.report()
+        h = self.profile.hopper
+        flipper_us, door_us = (*r.servos_us, 0, 0, 0, 0, 0)[3:5]
+        flipper = "A" if abs(flipper_us - h.flipper_a_us) <= abs(flipper_us - h.flipper_b_us) else "B"
+        door_open = abs(door_us - h.door_open_us) < abs(door_us - h.door_closed_us)
+        return HopperState(t, flipper, door_open, ())  # the board cannot count the blocks in the columns
+
+
+class SerialHal(Hal):
+    """A HAL whose `fault` says when the board is gone for good (the engine then stops the run)."""
+
+    def health(self) -> str | None:
+        link = self.devices.get("link")
+        return link.fault if link is not None else None
+
+    def stats(self) -> dict[str, Any]:
+        link = self.devices["link"]
+        d = link.decoder.stats
+        return {
+            "board": link.board.name if link.board else None,
+            "reports": link.reports,
+            "frames": d.frames,
+            "corrupt_frames": d.corrupt + d.overlong,
+            "lost_frames": d.lost,
+            "reconnections": link.reconnections,
+            "board_events": list(link.events),
+        }
+
+    def stop_all(self) -> None:
+        super().stop_all()
+        link = self.devices.get("link")
+        if link is not None:
+            link.send(Msg.STOP)
+
+    @property
+    def watchdog_tripped(self) -> bool:
+        link = self.devices["link"]
+        return bool(link.latest is not None and link.latest.flags & WATCHDOG_TRIPPED)
+
+
+def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> SerialHal:
+    """Connect to the board at `address` and wrap its devices as the profile describes them."""
+    if profile.drive is None:
+        raise UserError.single("--hal", "bad-hal", f"robot profile {profile.name} has no drive figures")
+    clock = WallClock()
+    link = BoardLink(parse_address(address), clock)
+    devices: dict[str, Any] = {
+        "drive": SerialDrive(link, profile),
+        "encoders": SerialEncoders(link, profile),
+        "sonars": SerialSonars(link, profile),
+        "bumpers": SerialBumpers(link, profile),
+    }
+    if profile.arm is not None:
+        devices["arm"] = SerialArm(link, profile)
+    if profile.hopper is not None:
+        devices["hopper"] = SerialHopper(link, profile)
+    if camera is not None:
+        camera.clock = clock  # frames are stamped by the HAL clock, as every reading is
+        devices["camera"] = camera
+    hal = SerialHal(clock, devices, name="serial")
+    hal.devices["link"] = link  # closed last by Hal.close (after STOP)
+    return hal
