@@ -64,6 +64,9 @@ class SonarModel(_Spec):
     noise_rel: float = Field(0.01, ge=0)
     ranging_time_s: float = Field(0.07, gt=0)
     dropout: float = Field(0.0, ge=0, le=1)
+    # the board's range (m) to the true range: range = scale * reported + offset (`calibrate sonar`)
+    scale: float = Field(1.0, gt=0)
+    offset: float = 0.0
 
 
 class CameraSpec(_Spec):

@@ -246,8 +246,17 @@ class SerialSonars(_Device):
         self.names = tuple(m.name for m in profile.sonars)
 
     def read(self) -> SonarReading:
+        """Ranges through the profile's calibration; outside its valid range a reading is an outlier (NaN)."""
         t, r = self.link.report()
-        ranges = tuple(math.nan if mm == NO_RANGE_MM else mm / 1000 for mm in r.sonar_mm[: len(self.names)])
+        model = self.profile.sonar
+
+        def metres(mm: int) -> float:
+            if mm == NO_RANGE_MM:
+                return math.nan
+            value = model.scale * mm / 1000 + model.offset
+            return value if model.min_range <= value <= model.max_range else math.nan
+
+        ranges = tuple(metres(mm) for mm in r.sonar_mm[: len(self.names)])
         return SonarReading(t, self.names, ranges + (math.nan,) * (len(self.names) - len(ranges)))
 
 

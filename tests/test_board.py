@@ -334,3 +334,53 @@ def test_ctrl_c_stops_every_actuator_on_the_board_and_closes_the_trace(emulator,
     assert pwm[-1].endswith("pwm 0 0")
     data = read_trace(trace)
     assert data.complete and data.events()[-1]["reason"] == "SIGINT"
+
+
+def test_teleop_drives_the_emulated_board_from_keys_typed_in_a_terminal(emulator):
+    import pty
+    import re
+    import select
+
+    board = emulator("--seed", "1")
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [*CLI, "teleop", "--hal", f"serial:{board.path}"], stdin=slave, stdout=slave, stderr=slave, close_fds=True
+    )
+    os.close(slave)
+    out = b""
+
+    def pump(seconds: float, until: bytes | None = None) -> None:
+        nonlocal out
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until and until in out):
+            if select.select([master], [], [], 0.05)[0]:
+                try:
+                    out += os.read(master, 4096)
+                except OSError:
+                    return
+
+    try:
+        pump(60, until=b"odom")
+        assert b"odom" in out, out[-500:]
+        os.write(master, b"w")
+        pump(3)
+        os.write(master, b" ")
+        pump(0.5)
+        os.write(master, b"q")
+        pump(5, until=b"teleop: stopped")
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+    pattern = r"(\w+)\s+v=\S+\s+odom x=\s*(\S+) y=\s*(\S+) th=\s*\S+\s+pose x=\s*(\S+) y=\s*(\S+)"
+    steps = [m.groups() for m in re.finditer(pattern, out.decode(errors="replace"))]
+    forward = [s for s in steps if s[0] == "forward"]
+    assert len(forward) >= 15  # ten lines a second
+    x0, y0 = float(forward[0][1]), float(forward[0][2])
+    x1, y1 = float(steps[-1][1]), float(steps[-1][2])
+    assert math.hypot(x1 - x0, y1 - y0) > 0.2  # it drove on the keys, and the odometry saw it
+    px, py = float(steps[-1][3]), float(steps[-1][4])
+    assert math.hypot(px - x1, py - y1) < 0.3  # and the filter kept up
+    board.wait_for("stop: every actuator stopped")
+    assert any(" pwm " in ln and not ln.endswith("pwm 0 0") for ln in board.lines)

@@ -117,6 +117,178 @@ def replay(
     raise typer.Exit(1)
 
 
+def teleop(
+    hal: Annotated[str, typer.Option(help="sim, or serial:PORT?baud=N (the board or the board emulator)")] = "sim",
+    map_file: Annotated[Path | None, typer.Option("--map", help="the prior map (default: the bundled one)")] = None,
+    robot: Annotated[str, typer.Option(help="robot profile: a bundled name or a file")] = "rss2015",
+    seed: Annotated[int, typer.Option(help="seed of the filter (and of the simulated world)")] = 0,
+) -> None:
+    """Drive from the keyboard: w/s forward/back, a/d turn, space stop, +/- speed, q quit. Prints the
+    odometry and the localization pose at every step."""
+    from ..hal.profiles import load_profile
+    from ..maps.io import load_map
+    from . import teleop as teleop_tool
+
+    try:
+        arena, _ = load_map(map_file)
+        profile = load_profile(robot)
+        if hal == "sim":
+            from ..hal.sim import make_sim_hal
+
+            backend = make_sim_hal(arena, profile, seed)
+            backend.clock.pace_to_wall()
+        elif hal.startswith("serial:"):
+            from ..hal.serial_backend import make_serial_hal
+
+            backend = make_serial_hal(hal, profile)
+        else:
+            raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "use sim or serial:PORT")
+    except UserError as exc:
+        raise _fail(exc) from None
+    try:
+        teleop_tool.main(backend, profile, arena.prior(), seed)
+    finally:
+        backend.close()
+
+
+calibrate_app = typer.Typer(
+    help="The document's calibration procedures, written into a robot profile.", no_args_is_help=True
+)
+ProfileOption = Annotated[
+    Path, typer.Option("--profile", help="the profile file to write (made from --robot when it is not there yet)")
+]
+RobotOption = Annotated[str, typer.Option(help="the bundled profile to start from")]
+
+
+def _start_profile(profile_file: Path, robot: str):
+    from ..hal.profiles import load_profile
+
+    return load_profile(str(profile_file) if profile_file.exists() else robot)
+
+
+def _backend(hal: str, profile, map_file: Path | None, seed: int):
+    from ..maps.io import load_map
+
+    if hal == "sim":
+        from ..hal.sim import make_sim_hal
+
+        arena, _ = load_map(map_file)
+        backend = make_sim_hal(arena, profile, seed)
+        backend.clock.pace_to_wall()
+        return backend
+    if hal.startswith("serial:"):
+        from ..hal.serial_backend import make_serial_hal
+
+        return make_serial_hal(hal, profile)
+    raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "use sim or serial:PORT")
+
+
+def _ask(prompt: str) -> str:
+    try:
+        return input(prompt)
+    except EOFError:
+        return ""
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
+@calibrate_app.command("sonar")
+def calibrate_sonar_command(
+    profile_file: ProfileOption,
+    robot: RobotOption = "rss2015",
+    hal: Annotated[str, typer.Option(help="sim, or serial:PORT?baud=N")] = "sim",
+    map_file: Annotated[Path | None, typer.Option("--map", help="arena for --hal sim")] = None,
+    sonars: Annotated[str, typer.Option(help="comma-separated sonars facing the wall")] = "left_front,left_rear",
+    samples: Annotated[int, typer.Option(help="readings per distance", min=3)] = 15,
+    drive_step: Annotated[
+        float | None, typer.Option(help="back off this far (m) after each distance, instead of moving it by hand")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="seed of the simulated world")] = 0,
+) -> None:
+    """Prompt for measured distances to a wall, fit the sonar conversion and the outlier range."""
+    from .calibrate import calibrate_sonar, save_profile
+
+    try:
+        profile = _start_profile(profile_file, robot)
+        backend = _backend(hal, profile, map_file, seed)
+        try:
+            names = tuple(n.strip() for n in sonars.split(",") if n.strip())
+            profile = calibrate_sonar(backend, profile, _ask, _say, names, samples, drive_step)
+        finally:
+            backend.close()
+        save_profile(profile, profile_file)
+    except UserError as exc:
+        raise _fail(exc) from None
+    _say(f"wrote {profile_file}")
+
+
+@calibrate_app.command("vision")
+def calibrate_vision_command(
+    profile_file: ProfileOption,
+    robot: RobotOption = "rss2015",
+    images: Annotated[
+        Path | None, typer.Option(help="a folder of frames NAME.png with masks NAME.COLOUR.png (headless)")
+    ] = None,
+    camera: Annotated[str | None, typer.Option(help="for the live tuner: opencv:INDEX, opencv:URL, ...")] = None,
+    colour: Annotated[str, typer.Option(help="for the live tuner: the colour to tune")] = "red",
+) -> None:
+    """HSV thresholds per colour: from a folder of frames with masks, or live with trackbars."""
+    from .calibrate import calibrate_vision_from_samples, live_vision_tuner, load_samples, save_profile
+
+    try:
+        profile = _start_profile(profile_file, robot)
+        if profile.vision is None:
+            raise UserError.single(str(profile_file), "no-vision", f"robot profile {profile.name} has no vision")
+        if images is not None:
+            profile = calibrate_vision_from_samples(profile, load_samples(images), _say)
+        elif camera is not None:
+            from ..hal.cameras import open_camera
+
+            device = open_camera(camera, profile)
+            try:
+                profile = live_vision_tuner(profile, device, colour, _say)
+            finally:
+                getattr(device, "close", lambda: None)()
+        else:
+            raise UserError.single("calibrate vision", "no-source", "give --images FOLDER or --camera SPEC")
+        save_profile(profile, profile_file)
+    except UserError as exc:
+        raise _fail(exc) from None
+    _say(f"wrote {profile_file}")
+
+
+@calibrate_app.command("servo")
+def calibrate_servo_command(
+    profile_file: ProfileOption,
+    robot: RobotOption = "rss2015",
+    joint: Annotated[str, typer.Option(help="shoulder or elbow")] = "shoulder",
+    pulses: Annotated[str, typer.Option(help="comma-separated pulses to measure at (us)")] = "600,1000,1400,1800,2200",
+    hal: Annotated[str, typer.Option(help="sim, or serial:PORT?baud=N")] = "sim",
+    settle: Annotated[float, typer.Option(help="seconds to let the servo get there", min=0)] = 1.5,
+) -> None:
+    """Send the joint to a series of pulses and prompt for the measured angle at each: the pulse/angle table."""
+    from .calibrate import calibrate_servo, save_profile
+
+    try:
+        profile = _start_profile(profile_file, robot)
+        steps = tuple(int(p) for p in pulses.split(",") if p.strip())
+        backend = _backend(hal, profile, None, 0)
+        try:
+            profile = calibrate_servo(backend, profile, _ask, _say, joint, steps, settle)
+        finally:
+            backend.close()
+        save_profile(profile, profile_file)
+    except ValueError:
+        raise _fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
+    except UserError as exc:
+        raise _fail(exc) from None
+    _say(f"wrote {profile_file}")
+
+
 def register(app: typer.Typer) -> None:
     app.command("board-emulator")(board_emulator)
     app.command("replay")(replay)
+    app.command("teleop")(teleop)
+    app.add_typer(calibrate_app, name="calibrate")

@@ -1,0 +1,294 @@
+"""The design document's calibration procedures, writing into a robot profile file.
+
+- sonar: the operator places the robot at measured distances from a wall (or lets it back off by
+  `drive_step` between readings) and types each distance; a least-squares line maps the board's
+  range onto the true one (`sonar.scale`, `sonar.offset`), and the readings' span and scatter give
+  the outlier range (`sonar.min_range`, `sonar.max_range`) and `sonar.noise_sd`.
+- vision: HSV thresholds per colour (`vision.colours`) from sample frames and masks of where the
+  blocks are: headless from a folder (`NAME.png` with `NAME.COLOUR.png` masks, white on the block),
+  or live with OpenCV trackbars where a display exists.
+- servo: the pulse/angle table of a joint (`arm.shoulder_table`, `arm.elbow_table`): the arm is
+  sent to a series of pulses and the operator types the angle measured at each.
+
+Every procedure takes `ask` (a prompt that returns the operator's answer) and `say`, so it runs the
+same in a terminal, through a pseudo-terminal in a test, or from a script.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import statistics
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+
+from ..engine.errors import UserError
+from ..hal.profiles import RobotProfile, load_profile
+
+Ask = Callable[[str], str]
+Say = Callable[[str], None]
+
+
+def save_profile(profile: RobotProfile, path: Path) -> None:
+    """Write a profile file (the whole profile, so it loads on its own); atomically."""
+    data = profile.model_dump(mode="json", exclude_none=True)
+    text = f"# robot profile {profile.name}, written by shelterbot calibrate\n" + yaml.safe_dump(
+        data, sort_keys=False, default_flow_style=None
+    )
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+    load_profile(str(path))  # what was written must load
+
+
+def _number(ask: Ask, say: Say, prompt: str) -> float | None:
+    while True:
+        answer = ask(prompt).strip()
+        if not answer:
+            return None
+        try:
+            return float(answer)
+        except ValueError:
+            say(f"'{answer}' is not a number; type it again, or press Enter to finish")
+
+
+# ---- sonar ----------------------------------------------------------------------------------
+
+
+def _sample_sonars(hal: Any, names: tuple[str, ...], samples: int) -> list[float]:
+    values = []
+    for _ in range(samples):
+        reading = hal.devices["sonars"].read()
+        values += [reading[n] for n in names if math.isfinite(reading[n])]
+        hal.clock.sleep_until(hal.clock.now() + 0.07)
+    return values
+
+
+def _drive_back(hal: Any, profile: RobotProfile, distance: float) -> None:
+    """Reverse straight by `distance` metres, measured on the encoders."""
+    d = profile.drive
+    per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+    start = hal.devices["encoders"].read()
+    speed = -0.1 / d.wheel_radius
+    hal.devices["drive"].set_velocity(speed, speed)
+    deadline = hal.clock.now() + 4 * distance / 0.1 + 2
+    try:
+        while hal.clock.now() < deadline:
+            hal.clock.sleep_until(hal.clock.now() + 0.05)
+            now = hal.devices["encoders"].read()
+            moved = -((now.left_ticks - start.left_ticks) + (now.right_ticks - start.right_ticks)) / 2 * per_tick
+            if moved >= distance:
+                break
+    finally:
+        hal.devices["drive"].stop()
+    hal.clock.sleep_until(hal.clock.now() + 0.5)  # let it settle before the next readings
+
+
+def calibrate_sonar(
+    hal: Any,
+    profile: RobotProfile,
+    ask: Ask,
+    say: Say,
+    sonars: tuple[str, ...] = ("left_front", "left_rear"),
+    samples: int = 15,
+    drive_step: float | None = None,
+) -> RobotProfile:
+    unknown = [n for n in sonars if n not in {m.name for m in profile.sonars}]
+    if unknown:
+        raise UserError.single("--sonars", "bad-sonar", f"the profile has no sonar {unknown[0]}")
+    rows: list[tuple[float, float, float]] = []  # (measured, median reading, reading sd)
+    say(f"sonar calibration of {', '.join(sonars)}: place the robot so that they face a wall")
+    while True:
+        measured = _number(ask, say, "measured distance to the wall in metres (Enter to finish): ")
+        if measured is None:
+            break
+        values = _sample_sonars(hal, sonars, samples)
+        if len(values) < samples // 2:
+            say(f"only {len(values)} valid readings there: too near or too far; try another distance")
+        else:
+            median = statistics.median(values)
+            spread = statistics.pstdev(values)
+            rows.append((measured, median, spread))
+            say(
+                f"  {measured:.3f} m: the sonars read {median:.3f} m (sd {spread * 1000:.1f} mm, {len(values)} values)"
+            )
+        if drive_step:
+            _drive_back(hal, profile, drive_step)
+            say(f"  backed off by {drive_step:.2f} m")
+    if len({round(m, 3) for m, _, _ in rows}) < 2:
+        raise UserError.single("sonar", "too-few", "calibration needs readings at two distances at least")
+    measured = np.array([r[0] for r in rows])
+    read = np.array([r[1] for r in rows])
+    scale, offset = np.polyfit(read, measured, 1)
+    residual = measured - (scale * read + offset)
+    noise = max(float(np.sqrt(np.mean(residual**2))), float(np.mean([r[2] for r in rows])), 0.002)
+    sonar = profile.sonar.model_copy(
+        update={
+            "scale": round(float(scale), 5),
+            "offset": round(float(offset), 5),
+            "min_range": round(max(0.0, float(measured.min()) * 0.8), 3),
+            "max_range": round(max(float(measured.max()) * 1.2, profile.sonar.max_range), 3),
+            "noise_sd": round(noise, 4),
+        }
+    )
+    say(
+        f"fit: range = {sonar.scale:.4f} x reading + {sonar.offset:+.4f} m; residual {noise * 1000:.1f} mm; "
+        f"valid from {sonar.min_range:.2f} to {sonar.max_range:.2f} m"
+    )
+    return profile.model_copy(update={"sonar": sonar})
+
+
+# ---- vision ---------------------------------------------------------------------------------
+
+
+def hsv_ranges(hsv_pixels: np.ndarray, margin: tuple[int, int, int] = (3, 25, 25)) -> list[list[list[int]]]:
+    """Threshold ranges that hold the given HSV pixels (2nd to 98th percentile, widened by `margin`);
+    red's hues wrap round 180, so a hue set that straddles it gives two ranges."""
+    h, s, v = (hsv_pixels[:, i].astype(float) for i in range(3))
+    low_s, high_s = (int(np.clip(np.percentile(s, q) + d, 0, 255)) for q, d in ((2, -margin[1]), (98, margin[1])))
+    low_v, high_v = (int(np.clip(np.percentile(v, q) + d, 0, 255)) for q, d in ((2, -margin[2]), (98, margin[2])))
+    wrapped = np.mean((h < 30) | (h > 150)) > 0.9 and np.mean(h > 150) > 0.02 and np.mean(h < 30) > 0.02
+    if wrapped:
+        lows, highs = h[h < 90], h[h >= 90]
+        top = int(min(np.percentile(lows, 98) + margin[0], 179))
+        bottom = int(max(np.percentile(highs, 2) - margin[0], 0))
+        return [[[0, low_s, low_v], [top, high_s, high_v]], [[bottom, low_s, low_v], [180, high_s, high_v]]]
+    low_h = int(max(np.percentile(h, 2) - margin[0], 0))
+    high_h = int(min(np.percentile(h, 98) + margin[0], 180))
+    return [[[low_h, low_s, low_v], [high_h, high_s, high_v]]]
+
+
+def load_samples(folder: Path) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """Frames (RGB) and their masks from `folder`: NAME.png with NAME.COLOUR.png masks beside it."""
+    samples = []
+    for image in sorted(folder.glob("*.png")):
+        if image.stem.count(".") != 0:
+            continue  # a mask
+        bgr = cv2.imread(str(image), cv2.IMREAD_COLOR)
+        masks = {}
+        for mask_file in sorted(folder.glob(f"{image.stem}.*.png")):
+            colour = mask_file.stem.split(".", 1)[1]
+            masks[colour] = cv2.imread(str(mask_file), cv2.IMREAD_GRAYSCALE) > 127
+        if bgr is not None and masks:
+            samples.append((cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), masks))
+    if not samples:
+        raise UserError.single(
+            str(folder),
+            "no-samples",
+            "no frame with masks here",
+            "put NAME.png and NAME.COLOUR.png (white on the block)",
+        )
+    return samples
+
+
+def calibrate_vision_from_samples(
+    profile: RobotProfile, samples: list[tuple[np.ndarray, dict[str, np.ndarray]]], say: Say
+) -> RobotProfile:
+    from ..behaviours.vision import colour_masks
+
+    vision = profile.vision
+    k = vision.blur_kernel | 1
+    pixels: dict[str, list[np.ndarray]] = {}
+    for rgb, masks in samples:
+        hsv = cv2.cvtColor(cv2.GaussianBlur(rgb, (k, k), 0), cv2.COLOR_RGB2HSV)
+        for colour, mask in masks.items():
+            inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # edges blur into the floor
+            pixels.setdefault(colour, []).append(hsv[inner if inner.any() else mask])
+    colours = dict(vision.colours)
+    for colour, chunks in pixels.items():
+        colours[colour] = hsv_ranges(np.concatenate(chunks))
+    calibrated = profile.model_copy(update={"vision": vision.model_copy(update={"colours": colours})})
+    for colour in sorted(pixels):  # how well the new thresholds find what the masks mark
+        hit = total = false = 0
+        for rgb, masks in samples:
+            found = colour_masks(rgb, calibrated.vision)[colour] > 0
+            truth = masks.get(colour)
+            if truth is None:
+                false += int(found.sum())
+                continue
+            hit += int((found & truth).sum())
+            total += int(truth.sum())
+            false += int((found & ~truth).sum())
+        say(f"  {colour}: {colours[colour]}  recall {hit / max(total, 1):.0%}, {false} pixels outside the masks")
+    return calibrated
+
+
+def live_vision_tuner(profile: RobotProfile, camera: Any, colour: str, say: Say) -> RobotProfile:
+    """Trackbars over the live camera (needs a display): the mask updates as the thresholds move;
+    Enter keeps them, Esc leaves the profile as it was."""
+    window = f"shelterbot vision: {colour}"
+    try:
+        cv2.namedWindow(window)
+    except cv2.error:
+        raise UserError.single(
+            "calibrate", "no-display", "the live tuner needs a display", "use --images FOLDER instead"
+        ) from None
+    (low, high), *_ = profile.vision.colours.get(colour, [[[0, 100, 50], [180, 255, 255]]])
+    for i, name in enumerate("HSV"):
+        top = 180 if name == "H" else 255
+        cv2.createTrackbar(f"{name} low", window, low[i], top, lambda _v: None)
+        cv2.createTrackbar(f"{name} high", window, high[i], top, lambda _v: None)
+    result = None
+    while result is None:
+        frame = camera.read()
+        if frame is not None:
+            lo = [cv2.getTrackbarPos(f"{n} low", window) for n in "HSV"]
+            hi = [cv2.getTrackbarPos(f"{n} high", window) for n in "HSV"]
+            hsv = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2HSV)
+            mask = cv2.inRange(hsv, np.array(lo, np.uint8), np.array(hi, np.uint8))
+            view = np.hstack([cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), cv2.cvtColor(mask, cv2.COLOR_GRAY2BGR)])
+            cv2.imshow(window, view)
+        key = cv2.waitKey(30) & 0xFF
+        if key in (13, 10):
+            result = [[lo, hi]]
+        elif key == 27:
+            cv2.destroyWindow(window)
+            return profile
+    cv2.destroyWindow(window)
+    colours = {**profile.vision.colours, colour: result}
+    say(f"  {colour}: {result}")
+    return profile.model_copy(update={"vision": profile.vision.model_copy(update={"colours": colours})})
+
+
+# ---- servos ---------------------------------------------------------------------------------
+
+
+def calibrate_servo(
+    hal: Any,
+    profile: RobotProfile,
+    ask: Ask,
+    say: Say,
+    joint: str = "shoulder",
+    pulses: tuple[int, ...] = (600, 1000, 1400, 1800, 2200),
+    settle_s: float = 1.5,
+) -> RobotProfile:
+    if profile.arm is None:
+        raise UserError.single("calibrate", "no-arm", f"robot profile {profile.name} has no arm")
+    if joint not in ("shoulder", "elbow"):
+        raise UserError.single("--joint", "bad-joint", f"no joint '{joint}'", "calibrate shoulder or elbow")
+    arm = hal.devices["arm"]
+    now = arm.read()
+    table = []
+    say(f"servo calibration of the {joint}: the arm moves to each pulse; measure the joint's angle")
+    for pulse in pulses:
+        shoulder, elbow = (pulse, now.elbow_us) if joint == "shoulder" else (now.shoulder_us, pulse)
+        arm.command(shoulder, elbow, now.gripper_us)
+        hal.clock.sleep_until(hal.clock.now() + settle_s)
+        angle = _number(ask, say, f"{joint} at {pulse} us: its angle in degrees (Enter to skip): ")
+        if angle is not None:
+            table.append((float(pulse), round(math.radians(angle), 4)))
+    arm.command(now.shoulder_us, now.elbow_us, now.gripper_us)
+    if len(table) < 2:
+        raise UserError.single("servo", "too-few", "a pulse/angle table needs two measured pulses at least")
+    steps = [b - a for (_, a), (_, b) in itertools.pairwise(table)]
+    if not (all(d > 0 for d in steps) or all(d < 0 for d in steps)):
+        raise UserError.single(
+            "servo", "not-monotonic", "the angles do not rise (or fall) with the pulse: measure again"
+        )
+    say(f"  {joint}_table: {[[int(p), a] for p, a in table]}")
+    return profile.model_copy(update={"arm": profile.arm.model_copy(update={f"{joint}_table": table})})
