@@ -17,10 +17,14 @@ from __future__ import annotations
 import math
 import os
 import select
+import threading
 import time
 import tty
 from collections.abc import Callable
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+
+import cv2
 
 from ..maps.model import ArenaMap
 from ..sim.faults import Faults
@@ -45,6 +49,68 @@ from .protocol import (
 from .sim import make_sim_hal
 
 
+class CameraStream:
+    """The robot's camera as an MJPEG stream over HTTP (`/stream.mjpg`), as network cameras serve
+    it: the camera is not on the board, so the emulator offers it the way a real one is reached.
+    The emulator's loop renders frames (`publish`); each client gets the newest one at `fps`."""
+
+    def __init__(self, port: int = 0, fps: float = 10.0):
+        self.fps = fps
+        self._jpeg: bytes | None = None
+        self._cond = threading.Condition()
+        stream = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def do_GET(self) -> None:
+                if self.path.split("?")[0] != "/stream.mjpg":
+                    self.send_error(404, "the stream is at /stream.mjpg")
+                    return
+                self.send_response(200)
+                self.send_header("Content-Type", "multipart/x-mixed-replace; boundary=frame")
+                self.send_header("Cache-Control", "no-cache")
+                self.end_headers()
+                try:
+                    while True:
+                        jpeg = stream.wait_frame()
+                        if jpeg is None:
+                            return
+                        head = f"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpeg)}\r\n\r\n"
+                        self.wfile.write(head.encode() + jpeg + b"\r\n")
+                        time.sleep(1 / stream.fps)
+                except (BrokenPipeError, ConnectionResetError):
+                    return
+
+            def log_message(self, *args) -> None:
+                pass
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
+        self.server.daemon_threads = True
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/stream.mjpg"
+        self._closed = False
+        self._thread = threading.Thread(target=self.server.serve_forever, name="camera-stream", daemon=True)
+        self._thread.start()
+
+    def publish(self, rgb) -> None:
+        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])
+        if ok:
+            with self._cond:
+                self._jpeg = buf.tobytes()
+                self._cond.notify_all()
+
+    def wait_frame(self) -> bytes | None:
+        with self._cond:
+            while self._jpeg is None and not self._closed:
+                self._cond.wait(0.5)
+            return None if self._closed else self._jpeg
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+        self.server.shutdown()
+        self.server.server_close()
+
+
 class BoardEmulator:
     """The board, on a pty. `serve()` runs until `stop()` (or for `duration_s`)."""
 
@@ -57,6 +123,7 @@ class BoardEmulator:
         sensor_hz: int = 20,
         link: Path | None = None,
         log: Callable[[str], None] = print,
+        camera_port: int | None = None,
     ):
         self.hal = make_sim_hal(arena, profile, seed, faults)
         self.world = self.hal.world
@@ -85,6 +152,10 @@ class BoardEmulator:
         }
         self._t0 = time.monotonic()
         self._open()
+        self.camera: CameraStream | None = None
+        if camera_port is not None and "camera" in self.hal.devices:
+            self.camera = CameraStream(camera_port)
+            self.log(f"camera {self.camera.url}")
 
     # ---- the pty ---------------------------------------------------------------------------
 
@@ -205,6 +276,7 @@ class BoardEmulator:
         period = 1.0 / self.sensor_hz
         next_report = self.now()
         next_truth = self.now()
+        next_frame = self.now()
         while self._running:
             now = self.now()
             if duration_s is not None and now >= duration_s:
@@ -243,6 +315,11 @@ class BoardEmulator:
             if now >= next_report:
                 next_report += period * max(1, math.floor((now - next_report) / period) + 1)
                 self._report()
+            if self.camera is not None and now >= next_frame:
+                next_frame = now + 1 / self.camera.fps
+                frame = self.hal.devices["camera"].read()
+                if frame is not None:
+                    self.camera.publish(frame.rgb)
             if now >= next_truth:
                 next_truth = now + truth_every_s
                 x, y, th = self.world.pose
@@ -251,5 +328,7 @@ class BoardEmulator:
         stats = self.decoder.stats
         self.log(f"closed: {stats.frames} frames, {stats.corrupt} corrupt, {stats.lost} lost")
         self._close()
+        if self.camera is not None:
+            self.camera.close()
         if self.link is not None:
             self.link.unlink(missing_ok=True)

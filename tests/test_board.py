@@ -183,7 +183,8 @@ def _odometry(encoders: list, profile) -> tuple[float, float, float]:
 
 
 def test_the_primary_mission_drives_the_emulated_board_over_a_pty_for_30_seconds(emulator, tmp_path):
-    board = emulator("--seed", "1")
+    board = emulator("--seed", "1", "--camera-port", "0")
+    camera_url = board.wait_for("camera http").split()[2]
     trace = tmp_path / "serial.mcap"
     done = subprocess.run(
         [
@@ -192,6 +193,8 @@ def test_the_primary_mission_drives_the_emulated_board_over_a_pty_for_30_seconds
             str(PRIMARY),
             "--hal",
             f"serial:{board.path}",
+            "--camera",
+            f"opencv:{camera_url}",
             "--duration",
             "30",
             "--trace",
@@ -209,6 +212,8 @@ def test_the_primary_mission_drives_the_emulated_board_over_a_pty_for_30_seconds
     assert summary["link"]["reports"] > 400 and summary["link"]["board"] == "rss2015"
     data = read_trace(trace)
     assert data.complete
+    frames = [m for _, m in data.topic("/hal/camera") if not m["dropped"]]
+    assert len(frames) > 150  # the camera came over HTTP (MJPEG, through OpenCV) at about 10 a second
     commands = [m for _, m in data.topic("/hal/drive/command") if m["command"] in ("set_pwm", "set_velocity")]
     assert len(commands) > 100 and any(any(abs(v) > 0 for v in m["args"]) for m in commands)
     # the board did what the mission asked: the emulator's true motion and the odometry from the

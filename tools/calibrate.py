@@ -114,9 +114,7 @@ def calibrate_sonar(
             median = statistics.median(values)
             spread = statistics.pstdev(values)
             rows.append((measured, median, spread))
-            say(
-                f"  {measured:.3f} m: the sonars read {median:.3f} m (sd {spread * 1000:.1f} mm, {len(values)} values)"
-            )
+            say(f"  {measured:.3f} m: the sonars read {median:.3f} m (sd {spread * 1000:.1f} mm, {len(values)} values)")
         if drive_step:
             _drive_back(hal, profile, drive_step)
             say(f"  backed off by {drive_step:.2f} m")

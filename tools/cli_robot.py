@@ -27,6 +27,9 @@ def board_emulator(
     ] = None,
     sensor_hz: Annotated[int, typer.Option(help="sensor reports per second", min=1, max=200)] = 20,
     duration: Annotated[float | None, typer.Option(help="stop after this many seconds")] = None,
+    camera_port: Annotated[
+        int | None, typer.Option(help="serve the camera as MJPEG over HTTP on this port (0: any free one)")
+    ] = None,
 ) -> None:
     """Speak the board protocol on a pseudo-terminal, backed by the simulated robot, in real time.
 
@@ -47,7 +50,9 @@ def board_emulator(
     def log(line: str) -> None:
         print(line, flush=True)
 
-    emulator = BoardEmulator(arena, profile, seed, parsed, sensor_hz=sensor_hz, link=link, log=log)
+    emulator = BoardEmulator(
+        arena, profile, seed, parsed, sensor_hz=sensor_hz, link=link, log=log, camera_port=camera_port
+    )
     signal.signal(signal.SIGINT, lambda *_: emulator.stop())
     signal.signal(signal.SIGTERM, lambda *_: emulator.stop())
     signal.signal(signal.SIGUSR1, lambda *_: emulator.unplug(1.0))
