@@ -10,6 +10,7 @@ compiled once into a plain function of the blackboard's values.
 from __future__ import annotations
 
 import ast
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -129,7 +130,9 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
     if len(text) > MAX_EXPRESSION_CHARS:
         raise ExpressionError(f"the condition is longer than {MAX_EXPRESSION_CHARS} characters")
     try:
-        tree = ast.parse(text.strip() if "\n" in text else text, mode="eval")
+        with warnings.catch_warnings():  # Python's own warnings ("invalid decimal literal") are no help here
+            warnings.simplefilter("ignore", SyntaxWarning)
+            tree = ast.parse(text.strip() if "\n" in text else text, mode="eval")
     except SyntaxError as exc:
         offset = exc.offset - 1 if exc.offset else len(text.rstrip())  # 0: the text ended too soon
         raise ExpressionError(f"syntax error in condition: {exc.msg}", offset) from None

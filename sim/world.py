@@ -75,10 +75,14 @@ class SimWorld:
     def __init__(self, arena: ArenaMap, profile: RobotProfile, seed: int = 0, faults: Faults | None = None):
         if profile.drive is None:
             raise ValueError(f"robot profile {profile.name} has no drive figures")
-        self.arena = arena
         self.profile = profile
         self.faults = faults or Faults()
         self.rng = np.random.default_rng(seed)
+        if self.faults.extra_wall:
+            from .faults import corridor_wall
+
+            arena = corridor_wall(arena, np.random.default_rng(seed + 7919))
+        self.arena = arena
         self.dt = 1.0 / PHYSICS_HZ
         self.steps = 0
         self.time = 0.0
@@ -102,6 +106,7 @@ class SimWorld:
         self.channel_open = False
         self.events: list[tuple[float, str]] = []
         self.kidnapped = False
+        self._pushed = False
         self._robot(arena.start.x, arena.start.y, arena.start.theta)
         self.contact_points: list[tuple[float, float]] = []
         self.gripper_switch = False
@@ -263,6 +268,10 @@ class SimWorld:
         if self.faults.kidnap_at_s is not None and not self.kidnapped and self.time >= self.faults.kidnap_at_s:
             self.kidnapped = True
             self._kidnap()
+        push = self.faults.push_blocks_at_s
+        if push is not None and not self._pushed and self.time >= push:
+            self._pushed = True
+            self._push_blocks()
 
     def _encoders(self, dt: float) -> None:
         d = self.profile.drive
@@ -284,6 +293,25 @@ class SimWorld:
         x, y = self.grid.cell_centre(i, j)
         self.set_pose(float(x), float(y), float(self.rng.uniform(-math.pi, math.pi)))
         self.events.append((self.time, "kidnap"))
+
+    def _push_blocks(self) -> None:
+        """Every loose block (not held, not in a stack) slides 0.25-0.5 m to a free spot nearby."""
+        moved = 0
+        for block in self.blocks.values():
+            x, y = block.body.position
+            for _ in range(30):
+                a, r = self.rng.uniform(-math.pi, math.pi), self.rng.uniform(0.25, 0.5)
+                nx, ny = x + r * math.cos(a), y + r * math.sin(a)
+                i, j = self.grid.to_cell(nx, ny)
+                rx, ry = self.pose[:2]
+                inside = 0 <= i < self.grid.shape[0] and 0 <= j < self.grid.shape[1]
+                if inside and self.grid.distance[i, j] > 0.08 and math.hypot(nx - rx, ny - ry) > 0.4:
+                    block.body.position = (nx, ny)
+                    block.body.velocity = (0.0, 0.0)
+                    self.space.reindex_shapes_for_body(block.body)
+                    moved += 1
+                    break
+        self.events.append((self.time, f"pushed {moved} blocks"))
 
     # ---- arm, gripper, hopper ----------------------------------------------------------------
 

@@ -45,3 +45,14 @@ def test_viewer_bench_quick_prints_its_figures():
     figures = quick_figures("viewer", timeout=300)
     assert {"open_s", "html_mb", "open_ratio_to_baseline"} <= set(figures)
     assert figures["html_mb"] > 0.1
+
+
+def test_fault_matrix_bench_quick_prints_its_figures():
+    figures = quick_figures("faults", timeout=600)
+    assert set(figures["faults"]) >= {"none", "kidnap at 300 s", "extra wall in a corridor"}
+    assert all(cell["errors"] == 0 for row in figures["faults"].values() for cell in row.values())
+
+
+def test_soak_bench_quick_prints_its_figures():
+    figures = quick_figures("soak", timeout=600)
+    assert figures["rounds"] == 5 and figures["rss_after_first_mb"] > 0

@@ -255,3 +255,28 @@ def test_the_same_seed_gives_the_same_run_bit_for_bit():
     a, b, c = scripted_run(3), scripted_run(3), scripted_run(4)
     assert a == b
     assert a != c
+
+
+def test_the_extra_wall_fault_closes_a_corridor_and_keeps_the_arena_solvable():
+    import numpy as np
+
+    from shelterbot.maps.generate import generate_arena, reach_report
+    from shelterbot.sim.faults import corridor_wall
+
+    arena = generate_arena(1000)
+    walled = corridor_wall(arena, np.random.default_rng(1))
+    assert len(walled.hidden_walls) == len(arena.hidden_walls) + 1
+    assert reach_report(walled) == []  # the site and every block still reachable, another way
+    assert walled.prior() == arena.prior()  # the robot is not told
+
+
+def test_the_pushed_blocks_fault_moves_every_loose_block():
+    from shelterbot.maps.generate import generate_arena
+    from shelterbot.sim.faults import Faults
+    from shelterbot.sim.world import SimWorld
+
+    world = SimWorld(generate_arena(1001), load_profile("rss2015"), 3, Faults(push_blocks_at_s=0.5))
+    before = {i: tuple(b.body.position) for i, b in world.blocks.items()}
+    world.step_until(1.0)
+    moved = [math.dist(before[i], tuple(b.body.position)) for i, b in world.blocks.items()]
+    assert moved and min(moved) >= 0.2 and any("pushed" in what for _, what in world.events)

@@ -88,7 +88,12 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one round headless and return its row (errors are caught and reported in the row: one
     bad map must not cost the other runs of a batch)."""
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"mission": Path(job.mission).stem, "map": job.map_label, "seed": job.seed}
+    row: dict[str, Any] = {
+        "mission": Path(job.mission).stem,
+        "map": job.map_label,
+        "seed": job.seed,
+        "faults": job.faults,
+    }
     try:
         from ..engine.loader import load_mission
         from ..hal.sim import make_sim_hal

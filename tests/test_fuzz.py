@@ -1,0 +1,224 @@
+"""Fuzzed input: the mission loader, the YAML arena format, both legacy map parsers and the
+condition-expression parser take random and mutated text, and either load it or reject it with a
+located message. Nothing else may come out of them (an uncaught exception is a failure here).
+The board-protocol decoder is fuzzed in test_board.py."""
+
+import ast
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from shelterbot.engine.errors import UserError
+from shelterbot.engine.expressions import ExpressionError, compile_expression
+from shelterbot.engine.loader import load_mission
+from shelterbot.maps.io import load_map
+from shelterbot.maps.legacy import load_challenge_map, load_maze_map
+
+ROOT = Path(__file__).parent.parent
+LEGACY = ROOT.parent / "shared" / "reference" / "legacy-maps"
+if not LEGACY.exists():
+    LEGACY = Path("/tmp/shared/reference/legacy-maps")
+FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+MISSION = (ROOT / "tests" / "missions" / "good").glob("*.yaml")
+SEEDS = {
+    "mission": (ROOT / "missions" / "examples" / "patrol.yaml").read_text(),
+    "arena": (ROOT / "maps" / "arenas" / "default.yaml").read_text(),
+}
+
+# text that looks like the formats: their own lines shuffled, cut and mixed with noise
+yaml_noise = st.sampled_from(
+    [
+        "",
+        ":",
+        "- ",
+        "{",
+        "}",
+        "[",
+        "]",
+        "  ",
+        "\n",
+        "!!python/object:os.system",
+        "&a",
+        "*a",
+        "<<: *a",
+        "'",
+        '"',
+        "#",
+        "1e999",
+        "-.inf",
+        "~",
+        "? ",
+        "|",
+        ">",
+        "\t",
+        "\x00",
+        "é",
+        "kind:",
+        "sequence:",
+        "children:",
+        "when:",
+        "x: 1",
+    ]
+)
+
+
+def _mutations(seed_text: str):
+    lines = seed_text.splitlines()
+    return st.builds(
+        lambda picks, noise, cut: "\n".join(lines[i % len(lines)] + n for i, n in zip(picks, noise, strict=False))[
+            : max(cut, 1)
+        ],
+        st.lists(st.integers(0, 10_000), min_size=1, max_size=60),
+        st.lists(yaml_noise, min_size=1, max_size=60),
+        st.integers(0, 6000),
+    )
+
+
+def _must_load_or_be_located(call, path: Path) -> None:
+    try:
+        call(path)
+    except UserError as exc:
+        assert exc.diagnostics, "a rejection names at least one problem"
+        for d in exc.diagnostics:
+            assert d.location.line >= 1 and d.location.col >= 1 and d.message
+
+
+@FUZZ
+@given(text=st.one_of(_mutations(SEEDS["mission"]), st.text(max_size=400)))
+def test_the_mission_loader_loads_or_rejects_with_a_location(tmp_path, text):
+    path = tmp_path / "fuzzed.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    _must_load_or_be_located(load_mission, path)
+
+
+@FUZZ
+@given(text=st.one_of(_mutations(SEEDS["arena"]), st.text(max_size=400)))
+def test_the_yaml_arena_loader_loads_or_rejects_with_a_location(tmp_path, text):
+    path = tmp_path / "fuzzed.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    _must_load_or_be_located(lambda p: load_map(p), path)
+
+
+def _legacy(kind: str) -> str:
+    names = {"maze": "practice-maze-01.map", "challenge": "challenge_2012.txt"}
+    path = LEGACY / names[kind]
+    if not path.exists():
+        pytest.skip("the legacy maps are in the project's shared folder")
+    return path.read_text()
+
+
+number_noise = st.sampled_from(["", " ", "1", "-", ".", "1e9", "nan", "inf", "(", ")", ",", "#", "\n", "x", "0.5 0.5"])
+
+
+@FUZZ
+@given(picks=st.lists(st.integers(0, 10_000), min_size=1, max_size=40), noise=st.lists(number_noise, max_size=40))
+def test_the_maze_map_parser_loads_or_rejects_with_a_location(tmp_path, picks, noise):
+    lines = _legacy("maze").splitlines()
+    text = "\n".join(lines[i % len(lines)] + (noise[j] if j < len(noise) else "") for j, i in enumerate(picks))
+    path = tmp_path / "fuzzed.map"
+    path.write_text(text)
+    _must_load_or_be_located(load_maze_map, path)
+
+
+@FUZZ
+@given(picks=st.lists(st.integers(0, 10_000), min_size=1, max_size=40), noise=st.lists(number_noise, max_size=40))
+def test_the_challenge_map_parser_loads_or_rejects_with_a_location(tmp_path, picks, noise):
+    lines = _legacy("challenge").splitlines()
+    text = "\n".join(lines[i % len(lines)] + (noise[j] if j < len(noise) else "") for j, i in enumerate(picks))
+    path = tmp_path / "fuzzed.txt"
+    path.write_text(text)
+    _must_load_or_be_located(load_challenge_map, path)
+
+
+def _resolve(name, namespace):
+    if namespace == "params":
+        return ("const", 3)
+    if namespace is not None:
+        raise ExpressionError(f"unknown namespace {namespace}")
+    if name in ("a", "b", "lost", "blocks_stored"):
+        return ("key", name)
+    raise ExpressionError(f"unknown key {name}")
+
+
+expression_parts = st.sampled_from(
+    [
+        "a",
+        "b",
+        "lost",
+        "blocks_stored",
+        "params.x",
+        "1",
+        "2.5",
+        "'s'",
+        " and ",
+        " or ",
+        "not ",
+        " < ",
+        " >= ",
+        " == ",
+        " + ",
+        " * ",
+        " / ",
+        "(",
+        ")",
+        "[",
+        "]",
+        ".",
+        "__class__",
+        "__import__('os')",
+        "open(",
+        "lambda: 0",
+        "x if y else z",
+        " ",
+        ",",
+        "**",
+        ":=",
+        "f'{a}'",
+        "a.b",
+        "a[0]",
+        "{}",
+        "...",
+    ]
+)
+
+
+@settings(max_examples=500, deadline=None)
+@given(parts=st.lists(expression_parts, min_size=1, max_size=12))
+def test_the_expression_parser_compiles_or_refuses_with_an_offset(parts):
+    text = "".join(parts)
+    try:
+        expression = compile_expression(text, _resolve)
+    except ExpressionError as exc:
+        assert exc.message and 0 <= exc.offset <= len(text)
+        return
+    # what compiles can only name the resolved keys: no call, attribute or dunder survives
+    tree = ast.parse(text.strip(), mode="eval")
+    assert not any(isinstance(n, ast.Call | ast.Attribute) and not _is_params(n) for n in ast.walk(tree))
+    assert "__" not in text
+    try:
+        expression({"a": 1, "b": 2.0, "lost": False, "blocks_stored": 4})
+    except (TypeError, ZeroDivisionError, ValueError, KeyError, OverflowError):
+        pass  # a wrong-typed or failing condition is the engine's to log at run time, not a crash here
+
+
+def _is_params(node) -> bool:
+    return isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "params"
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "__import__('os').system('true')",
+        "a.__class__",
+        "open('/etc/passwd')",
+        "(lambda: 1)()",
+        "a.real",
+        "[x for x in a]",
+    ],
+)
+def test_calls_attributes_and_dunders_are_refused(text):
+    with pytest.raises(ExpressionError):
+        compile_expression(text, _resolve)
