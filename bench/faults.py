@@ -8,8 +8,8 @@ Success is the challenge's (a standing tower of six within 0.3 m of the site at 
 primary, a run that switched to the fallback and built the tower counts. Target (issue 9): at
 least 70% for the primary under every single fault. Every round runs in a fresh process.
 
-The last line is one JSON object. `--quick`: one arena, 90-second rounds (it checks the bench runs;
-its rates mean nothing).
+The last line is one JSON object. `--quick`: one arena, one-minute rounds (it checks the bench runs;
+its rates mean nothing; the primary alone).
 """
 
 from __future__ import annotations
@@ -38,14 +38,14 @@ FAULTS = {
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="one arena, 90 s rounds")
+    parser.add_argument("--quick", action="store_true", help="one arena, 60 s rounds, the primary alone")
     parser.add_argument("--arenas", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000, help="first generated arena")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--missions", default="primary,fallback")
     args = parser.parse_args()
-    arenas, duration = (1, 90.0) if args.quick else (args.arenas, None)
-    missions = args.missions.split(",")
+    arenas, duration = (1, 60.0) if args.quick else (args.arenas, None)
+    missions = ["primary"] if args.quick else args.missions.split(",")
     jobs = [job for spec in FAULTS.values() for job in make_jobs(missions, arenas, args.seed, [], duration, spec)]
     t0 = time.perf_counter()
     done = [0]
@@ -91,7 +91,7 @@ def main() -> None:
             rates.append(f"{c['wins']}/{c['n']} ({rate:.0%}, {lo:.0%}-{hi:.0%})")
             ratios.append("-" if ratio is None else f"{ratio:.2f}")
         view.add_row(name, *rates, *ratios)
-    Console().print(view)
+    Console(width=160).print(view)
     worst = min((figures[n]["primary"]["success_rate"] for n in FAULTS if "primary" in figures.get(n, {})), default=0)
     print(f"{len(rows)} rounds in {wall:.0f} s; the primary's worst single fault: {worst:.0%} (target 70%)")
     print(json.dumps({"arenas": arenas, "round_s": duration or 600, "wall_s": round(wall, 1), "faults": figures}))
