@@ -14,6 +14,8 @@ from enum import IntEnum
 
 from cobs import cobs
 
+from .profiles import CAPABILITIES
+
 PROTOCOL_VERSION = 1
 WATCHDOG_S = 0.25  # the board stops the motors when no frame from the laptop came for this long
 MAX_FRAME = 512  # bytes before COBS; a longer run without a zero is noise
@@ -40,19 +42,8 @@ class Servo(IntEnum):
     REAR_WALL = 5  # the drive-over design's channel
 
 
-# capability bits in HELLO_ACK, in the order of the robot profile's capability names
-CAPABILITY_BITS = (
-    "drive",
-    "encoders",
-    "sonars",
-    "bumpers",
-    "camera",
-    "depth",
-    "arm",
-    "gripper",
-    "hopper",
-    "drive_over",
-)
+# capability bits in HELLO_ACK: bit i is the profiles' i-th capability name
+CAPABILITY_BITS = CAPABILITIES
 
 # SENSORS flags
 BUMP_LEFT, BUMP_RIGHT, GRIPPER_SWITCH, WATCHDOG_TRIPPED = 1, 2, 4, 8

@@ -112,7 +112,8 @@ def test_vision_calibration_without_samples_is_one_clear_error(tmp_path):
     assert done.returncode == 2 and "no frame with masks" in done.stderr and "Traceback" not in done.stderr
 
 
-def test_servo_calibration_prompts_at_each_pulse_and_writes_the_table(tmp_path):
+def test_servo_calibration_against_the_emulator_prompts_at_each_pulse_and_writes_the_table(tmp_path):
+    board = Emulator("--seed", "5")
     pulses = [700, 1200, 1700, 2200]
     # the operator's protractor: the simulated servo follows the profile's table
     answers = "".join(f"{math.degrees(pulse_to_angle(RSS.arm.shoulder_table, p)):.2f}\n" for p in pulses)
@@ -128,6 +129,8 @@ def test_servo_calibration_prompts_at_each_pulse_and_writes_the_table(tmp_path):
             "shoulder",
             "--settle",
             "0.3",
+            "--hal",
+            f"serial:{board.path}",
             "--pulses",
             ",".join(map(str, pulses)),
         ],
@@ -136,8 +139,10 @@ def test_servo_calibration_prompts_at_each_pulse_and_writes_the_table(tmp_path):
         text=True,
         timeout=120,
     )
+    board.close()
     assert done.returncode == 0, done.stderr
     assert done.stdout.count("its angle in degrees") == 4
+    assert [f"servo shoulder {p} us" in " ".join(board.lines) for p in pulses] == [True] * 4  # the board moved
     table = load_profile(str(profile_file)).arm.shoulder_table
     assert [p for p, _ in table] == pulses
     for p, angle in table:

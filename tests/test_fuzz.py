@@ -113,24 +113,15 @@ def _legacy(kind: str) -> str:
 number_noise = st.sampled_from(["", " ", "1", "-", ".", "1e9", "nan", "inf", "(", ")", ",", "#", "\n", "x", "0.5 0.5"])
 
 
+@pytest.mark.parametrize("kind", ["maze", "challenge"])
 @FUZZ
 @given(picks=st.lists(st.integers(0, 10_000), min_size=1, max_size=40), noise=st.lists(number_noise, max_size=40))
-def test_the_maze_map_parser_loads_or_rejects_with_a_location(tmp_path, picks, noise):
-    lines = _legacy("maze").splitlines()
+def test_both_legacy_parsers_load_or_reject_with_a_location(tmp_path, kind, picks, noise):
+    lines = _legacy(kind).splitlines()
     text = "\n".join(lines[i % len(lines)] + (noise[j] if j < len(noise) else "") for j, i in enumerate(picks))
-    path = tmp_path / "fuzzed.map"
+    path = tmp_path / ("fuzzed.map" if kind == "maze" else "fuzzed.txt")
     path.write_text(text)
-    _must_load_or_be_located(load_maze_map, path)
-
-
-@FUZZ
-@given(picks=st.lists(st.integers(0, 10_000), min_size=1, max_size=40), noise=st.lists(number_noise, max_size=40))
-def test_the_challenge_map_parser_loads_or_rejects_with_a_location(tmp_path, picks, noise):
-    lines = _legacy("challenge").splitlines()
-    text = "\n".join(lines[i % len(lines)] + (noise[j] if j < len(noise) else "") for j, i in enumerate(picks))
-    path = tmp_path / "fuzzed.txt"
-    path.write_text(text)
-    _must_load_or_be_located(load_challenge_map, path)
+    _must_load_or_be_located(load_maze_map if kind == "maze" else load_challenge_map, path)
 
 
 def _resolve(name, namespace):
