@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass
 from .world import SimWorld
 
 ADJACENT_M = 0.08  # stacks closer than this stand together as one tower
+SUCCESS_BLOCKS = 6
+SUCCESS_RADIUS_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,8 @@ class Score:
     blocks_placed: int
     blocks_held: int
     time_s: float
+    success: bool = False  # the challenge met: a standing tower of six within 0.3 m of the site
+    success_s: float | None = None  # when the winning tower (or the drive-over design's wall) was released
 
     def best_tower(self) -> Tower | None:
         return max(self.towers, key=lambda t: (t.blocks, -t.distance_to_site_m), default=None)
@@ -65,4 +69,10 @@ def score(world: SimWorld, site_radius_m: float = 0.3) -> Score:
         )
     held = (1 if world.held else 0) + (sum(len(c) for c in world.hopper.columns) if world.hopper else 0)
     held += len(world.channel)
-    return Score(towers, placed, held, round(world.time, 3))
+    winners = [t for t in towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= SUCCESS_RADIUS_M]
+    success, success_s = bool(winners), min((t.built_s for t in winners), default=None)
+    if world.profile.channel is not None:  # the drive-over design: six blocks laid at the site as a wall
+        releases = [t for t, what in world.events if what.startswith("channel released")]
+        success = placed >= SUCCESS_BLOCKS
+        success_s = releases[-1] if success and releases else None
+    return Score(towers, placed, held, round(world.time, 3), success, success_s)

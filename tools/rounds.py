@@ -11,9 +11,6 @@ from typing import Any
 
 import numpy as np
 
-SUCCESS_BLOCKS = 6
-SUCCESS_RADIUS_M = 0.3
-
 
 def play_round(
     loaded,
@@ -89,8 +86,7 @@ def play_round(
 
 
 def sim_score(world, errors: list[float]) -> dict[str, Any]:
-    """The challenge's score of what stands where in the simulated world: success is a standing
-    tower of six within 0.3 m of the site (for the drive-over design, six blocks laid there)."""
+    """The challenge's score of what stands where in the simulated world (`sim.scoring`)."""
     from ..sim.scoring import score
 
     result = score(world)
@@ -98,17 +94,11 @@ def sim_score(world, errors: list[float]) -> dict[str, Any]:
         {"x": t.x, "y": t.y, "blocks": t.blocks, "columns": t.columns, "distance_to_site_m": t.distance_to_site_m}
         for t in result.towers
     ]
-    winners = [t for t in result.towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= SUCCESS_RADIUS_M]
-    built_at = min((t.built_s for t in winners), default=None)
-    if world.profile.channel is not None:  # the drive-over design: a one-block-high wall of six at the site
-        winners = [True] if result.blocks_placed >= SUCCESS_BLOCKS else []
-        releases = [t for t, what in world.events if what.startswith("channel released")]
-        built_at = releases[-1] if winners and releases else None
     return {
         "towers": towers,
         "blocks_placed": result.blocks_placed,
         "blocks_collected": result.blocks_placed + result.blocks_held,
         "localization_rmse_m": round(float(np.sqrt(np.mean(errors))), 4) if errors else None,
-        "success": bool(winners),
-        "tower_time_s": built_at,  # when the winning tower (or wall) was released
+        "success": result.success,
+        "tower_time_s": result.success_s,  # when the winning tower (or wall) was released
     }
