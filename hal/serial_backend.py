@@ -119,7 +119,12 @@ class BoardLink:
         try:
             self._port = self._opener(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
         except (serial.SerialException, OSError) as exc:
-            raise UserError.single(self.address.port, "no-port", f"cannot open {self.address.port}: {exc}") from None
+            raise UserError.single(
+                self.address.port,
+                "no-port",
+                f"cannot open {self.address.port}: {exc}",
+                "check the cable and the port's name (ls /dev/serial/by-id/), or start `shelterbot board-emulator`",
+            ) from None
         self.connected.set()
         self.send(Msg.HELLO, Hello())
 
