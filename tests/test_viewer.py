@@ -160,3 +160,39 @@ def test_the_page_shows_the_statuses_and_the_pose_of_the_tick_under_the_scrubber
             assert errors == []
         finally:
             browser.close()
+
+
+@pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is needed")
+def test_the_page_follows_a_mission_switch_and_a_trace_without_a_map(tmp_path):
+    """A clock-only run (no map, no sensors) that switches to its fallback: the page still opens,
+    shows the primary's tree before the switch and the fallback's after it."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    from shelterbot.engine.loader import load_mission
+    from shelterbot.engine.runner import Engine
+    from shelterbot.engine.trace import Trace
+    from shelterbot.hal.base import Hal
+    from shelterbot.hal.clock import SimClock
+    from shelterbot.tools.viewer import write_page
+
+    mission = load_mission(Path(__file__).parent / "missions" / "good" / "primary.yaml")
+    Engine(mission, Hal(SimClock()), Trace(tmp_path / "switch.mcap")).run()
+    data = read_trace(tmp_path / "switch.mcap")
+    switch = next(e["tick"] for e in data.events() if e["event"] == "switch")
+    page_file = write_page(data, tmp_path / "switch.html")
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox"])
+        try:
+            page = browser.new_page()
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(page_file.resolve().as_uri())
+            page.wait_for_selector("body[data-ready='1']", timeout=15000)
+            page.evaluate(f"window.viewer.seek({switch - 1})")
+            assert page.evaluate("window.viewer.state().tree") == 0
+            assert page.locator("#tree .node[data-name='ToyRunFor']").count() == 1  # the primary's leaf
+            page.evaluate(f"window.viewer.seek({switch + 2})")
+            assert page.evaluate("window.viewer.state().tree") == 1
+            assert page.locator("#tree .node[data-name='ToyRunFor']").count() == 0  # the fallback's tree
+            assert errors == []
+        finally:
+            browser.close()
