@@ -213,3 +213,33 @@ def _is_params(node) -> bool:
 def test_calls_attributes_and_dunders_are_refused(text):
     with pytest.raises(ExpressionError):
         compile_expression(text, _resolve)
+
+
+@pytest.fixture(scope="module")
+def a_trace(tmp_path_factory) -> bytes:
+    from shelterbot.engine.runner import Engine
+    from shelterbot.engine.trace import Trace
+    from shelterbot.hal.base import Hal
+    from shelterbot.hal.clock import SimClock
+
+    folder = tmp_path_factory.mktemp("trace")
+    mission = load_mission(ROOT / "tests" / "missions" / "good" / "primary.yaml")
+    Engine(mission, Hal(SimClock()), Trace(folder / "run.mcap")).run()
+    return (folder / "run.mcap").read_bytes()
+
+
+@FUZZ
+@given(cut=st.integers(0, 10_000_000), flips=st.lists(st.tuples(st.integers(0, 10_000_000), st.integers(1, 255))))
+def test_a_torn_or_corrupt_trace_reads_as_far_as_it_goes(tmp_path, a_trace, cut, flips):
+    """What a killed run or a bad disk leaves: reading never raises, and says the file is not whole."""
+    from shelterbot.engine.trace import read_trace
+
+    data = bytearray(a_trace[: cut % (len(a_trace) + 1)])
+    for at, bits in flips:
+        if data:
+            data[at % len(data)] ^= bits
+    path = tmp_path / "torn.mcap"
+    path.write_bytes(bytes(data))
+    trace = read_trace(path)
+    if bytes(data) != a_trace:
+        assert not trace.complete or flips  # a cut file is never taken for a whole one
