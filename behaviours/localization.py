@@ -144,6 +144,8 @@ class ParticleFilter:
         """Particles round `pose`. keep_fit: a re-spread round the estimate (after a bump) is not new
         knowledge of where the robot is, so how badly the readings fit is kept."""
         n = self.params.particles
+        if len(self.particles) != n:  # after a global reset the filter may hold more
+            self.particles = np.zeros((n, 3))
         self.particles[:, 0] = pose[0] + self.rng.normal(0, spread_xy, n)
         self.particles[:, 1] = pose[1] + self.rng.normal(0, spread_xy, n)
         self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))

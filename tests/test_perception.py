@@ -196,3 +196,15 @@ def test_a_mission_localizes_and_detects_blocks_in_the_simulator(tmp_path):
     trace = read_trace(tmp_path / "look.mcap")
     assert trace.schemas["/localization/pose"] == "foxglove.PoseInFrame"
     assert trace.topic("/localization/particles")
+
+
+def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_count():
+    """A global reset spreads more particles than tracking needs; re-spreading round the estimate
+    after it (a bump soon after) must not trip over the larger set."""
+    arena, _ = load_map(None)
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    pf = ParticleFilter(grid, LocalizationParams(particles=800), np.random.default_rng(0))
+    pf.reset_uniform()
+    assert len(pf.particles) > 800
+    pf.reset_at((arena.start.x, arena.start.y, arena.start.theta), 0.3, 0.3, keep_fit=True)
+    assert pf.particles.shape == (800, 3) and len(pf.weights) == 800
