@@ -125,10 +125,19 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
+def _one_numba_thread() -> None:
+    """Each worker's compiled kernels run on one thread: with a worker per core, numba's own threads
+    would only fight over the cores (two workers on two cores ran a round in 66 s with them, 25 s
+    without, with the same results)."""
+    import numba
+
+    numba.set_num_threads(1)
+
+
 def run_local(jobs: list[Job], workers: int, on_done: Callable[[dict], None]) -> list[dict]:
     """Run the jobs over a local process pool, one fresh process per run."""
     rows = []
-    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
+    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1, initializer=_one_numba_thread) as pool:
         futures = [pool.submit(run_job, job) for job in jobs]
         try:
             for future in as_completed(futures):
