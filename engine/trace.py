@@ -244,21 +244,6 @@ class TraceData:
             out[msg["tick"]] = list(current)
         return out
 
-    def ticked(self) -> dict[int, set[int]]:
-        """The ids of the nodes ticked at every recorded tick (traces from before this was recorded
-        give empty sets)."""
-        out: dict[int, set[int]] = {}
-        current: set[int] = set()
-        which = None
-        for _, msg in self.topic(TOPIC_STATUS):
-            if msg["tree"] != which:
-                which = msg["tree"]
-                current = set()
-            if "ticked" in msg:
-                current = set(msg["ticked"])
-            out[msg["tick"]] = set(current)
-        return out
-
     def blackboard_at(self, tick: int) -> dict[str, Any]:
         values: dict[str, Any] = {}
         for _, msg in self.topic(TOPIC_BLACKBOARD):

@@ -14,7 +14,6 @@ last read (a dropped frame, as the interface says).
 
 from __future__ import annotations
 
-import base64
 import bisect
 import threading
 import time
@@ -26,6 +25,7 @@ import numpy as np
 from ..engine.errors import UserError
 from .interfaces import CameraFrame
 from .profiles import CameraSpec, RobotProfile
+from .recording import decode_jpeg_image
 
 
 class _Clocked:
@@ -137,7 +137,7 @@ class TraceCamera(_Clocked):
         from ..engine.trace import read_trace
 
         data = read_trace(path)
-        self.frames = [(t, m["data"]) for t, m in data.topic("/camera/image") if m.get("format") == "jpeg"]
+        self.frames = [(t, m) for t, m in data.topic("/camera/image") if m.get("format") == "jpeg"]
         if not self.frames:
             raise UserError.single(path, "no-frames", "this trace holds no camera frames (/camera/image)")
         self.times = [t for t, _ in self.frames]
@@ -150,10 +150,8 @@ class TraceCamera(_Clocked):
         if i < 0 or i == self._last:
             return None
         self._last = i
-        buf = np.frombuffer(base64.b64decode(self.frames[i][1]), np.uint8)
-        bgr = cv2.imdecode(buf, cv2.IMREAD_COLOR)
         self.seq += 1
-        return CameraFrame(self.now(), self.seq, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None, self.spec)
+        return CameraFrame(self.now(), self.seq, decode_jpeg_image(self.frames[i][1]), None, self.spec)
 
 
 def open_camera(spec_text: str, profile: RobotProfile) -> Any:

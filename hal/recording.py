@@ -67,6 +67,14 @@ def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "ca
     return {"timestamp": stamp(t), "frame_id": frame_id, "format": "jpeg", "data": base64.b64encode(buf).decode()}
 
 
+def decode_jpeg_image(message: dict[str, Any]) -> np.ndarray:
+    """The RGB frame of a `jpeg_image` message."""
+    import base64
+
+    bgr = cv2.imdecode(np.frombuffer(base64.b64decode(message["data"]), np.uint8), cv2.IMREAD_COLOR)
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
 def lossless_frame(frame: Any) -> dict[str, Any]:
     """A camera frame exactly: RGB as PNG, depth as its float32 metres (little-endian), base64."""
     import base64

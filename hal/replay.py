@@ -21,7 +21,7 @@ from .base import Hal
 from .clock import SimClock
 from .interfaces import ArmState, BumperReading, CameraFrame, EncoderReading, HopperState, SonarReading
 from .profiles import RobotProfile
-from .recording import decode_lossless_frame
+from .recording import decode_jpeg_image, decode_lossless_frame
 
 _READINGS = {
     "encoders": EncoderReading,
@@ -95,13 +95,7 @@ class ReplayCamera(_Recorded):
         j = bisect.bisect_right(self.jpeg_times, self.clock.now() + 1e-9) - 1
         if j < 0 or abs(self.jpeg_times[j] - self.clock.now()) > 1e-6:
             return None
-        import base64
-
-        import cv2
-        import numpy as np
-
-        bgr = cv2.imdecode(np.frombuffer(base64.b64decode(self.jpegs[j][1]["data"]), np.uint8), cv2.IMREAD_COLOR)
-        return CameraFrame(read["t"], read["seq"], cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None, self.spec)
+        return CameraFrame(read["t"], read["seq"], decode_jpeg_image(self.jpegs[j][1]), None, self.spec)
 
 
 def make_replay_hal(data: TraceData, profile: RobotProfile) -> Hal:

@@ -30,7 +30,6 @@ from .protocol import (
     BUMP_RIGHT,
     GRIPPER_SWITCH,
     NO_RANGE_MM,
-    WATCHDOG_TRIPPED,
     Decoder,
     Encoder,
     Hello,
@@ -74,17 +73,12 @@ def parse_address(text: str) -> SerialAddress:
     return SerialAddress(parts.path, **values)
 
 
-class LinkLost(RuntimeError):
-    """The board did not come back within the reconnection time."""
-
-
 class BoardLink:
     """The serial port, its reader and heartbeat threads, and the board's latest report."""
 
-    def __init__(self, address: SerialAddress, clock: WallClock, opener=serial.Serial):
+    def __init__(self, address: SerialAddress, clock: WallClock):
         self.address = address
         self.clock = clock
-        self._opener = opener
         self._port: serial.Serial | None = None
         self._lock = threading.Lock()
         self._encoder = Encoder()
@@ -117,7 +111,7 @@ class BoardLink:
 
     def _open(self) -> None:
         try:
-            self._port = self._opener(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
+            self._port = self._open_port()
         except (serial.SerialException, OSError) as exc:
             raise UserError.single(
                 self.address.port,
@@ -127,6 +121,9 @@ class BoardLink:
             ) from None
         self.connected.set()
         self.send(Msg.HELLO, Hello())
+
+    def _open_port(self) -> serial.Serial:
+        return serial.Serial(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
 
     def send(self, kind: Msg, message=None) -> bool:
         """Send one frame; False when the port is down (the caller's command is lost, as on a cable)."""
@@ -180,7 +177,7 @@ class BoardLink:
         while not self._closing and time.monotonic() < deadline:
             time.sleep(0.1)
             try:
-                port = self._opener(self.address.port, self.address.baud, timeout=0.05, write_timeout=0.5)
+                port = self._open_port()
             except (serial.SerialException, OSError):
                 continue
             with self._lock:
@@ -210,8 +207,7 @@ class BoardLink:
         return self.latest_t, self.latest
 
     def close(self) -> None:
-        if self._port is not None:
-            self.send(Msg.STOP)
+        """Stop the threads and close the port (the HAL's `stop_all` has sent STOP before)."""
         self._closing = True
         for thread in getattr(self, "_threads", []):
             if thread is not threading.current_thread():
@@ -333,11 +329,6 @@ class SerialHal(Hal):
         link = self.devices.get("link")
         if link is not None:
             link.send(Msg.STOP)
-
-    @property
-    def watchdog_tripped(self) -> bool:
-        link = self.devices["link"]
-        return bool(link.latest is not None and link.latest.flags & WATCHDOG_TRIPPED)
 
 
 def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> SerialHal:

@@ -9,7 +9,6 @@ from .world import SimWorld
 
 ADJACENT_M = 0.08  # stacks closer than this stand together as one tower
 SUCCESS_BLOCKS = 6
-SUCCESS_RADIUS_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -69,7 +68,7 @@ def score(world: SimWorld, site_radius_m: float = 0.3) -> Score:
         )
     held = (1 if world.held else 0) + (sum(len(c) for c in world.hopper.columns) if world.hopper else 0)
     held += len(world.channel)
-    winners = [t for t in towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= SUCCESS_RADIUS_M]
+    winners = [t for t in towers if t.blocks >= SUCCESS_BLOCKS and t.distance_to_site_m <= site_radius_m]
     success, success_s = bool(winners), min((t.built_s for t in winners), default=None)
     if world.profile.channel is not None:  # the drive-over design: six blocks laid at the site as a wall
         releases = [t for t, what in world.events if what.startswith("channel released")]

@@ -71,18 +71,17 @@ def _sample_sonars(hal: Any, names: tuple[str, ...], samples: int) -> list[float
 
 def _drive_back(hal: Any, profile: RobotProfile, distance: float) -> None:
     """Reverse straight by `distance` metres, measured on the encoders."""
-    d = profile.drive
-    per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+    from ..behaviours.sensing import wheel_travel
+
     start = hal.devices["encoders"].read()
-    speed = -0.1 / d.wheel_radius
+    speed = -0.1 / profile.drive.wheel_radius
     hal.devices["drive"].set_velocity(speed, speed)
     deadline = hal.clock.now() + 4 * distance / 0.1 + 2
     try:
         while hal.clock.now() < deadline:
             hal.clock.sleep_until(hal.clock.now() + 0.05)
-            now = hal.devices["encoders"].read()
-            moved = -((now.left_ticks - start.left_ticks) + (now.right_ticks - start.right_ticks)) / 2 * per_tick
-            if moved >= distance:
+            left, right = wheel_travel(start, hal.devices["encoders"].read(), profile)
+            if -(left + right) / 2 >= distance:
                 break
     finally:
         hal.devices["drive"].stop()

@@ -137,17 +137,7 @@ def teleop(
     try:
         arena, _ = load_map(map_file)
         profile = load_profile(robot)
-        if hal == "sim":
-            from ..hal.sim import make_sim_hal
-
-            backend = make_sim_hal(arena, profile, seed)
-            backend.clock.pace_to_wall()
-        elif hal.startswith("serial:"):
-            from ..hal.serial_backend import make_serial_hal
-
-            backend = make_serial_hal(hal, profile)
-        else:
-            raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "use sim or serial:PORT")
+        backend = _backend(hal, profile, map_file, seed)
     except UserError as exc:
         raise _fail(exc) from None
     try:
@@ -277,16 +267,17 @@ def calibrate_servo_command(
     from .calibrate import calibrate_servo, save_profile
 
     try:
-        profile = _start_profile(profile_file, robot)
         steps = tuple(int(p) for p in pulses.split(",") if p.strip())
+    except ValueError:
+        raise _fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
+    try:
+        profile = _start_profile(profile_file, robot)
         backend = _backend(hal, profile, None, 0)
         try:
             profile = calibrate_servo(backend, profile, _ask, _say, joint, steps, settle)
         finally:
             backend.close()
         save_profile(profile, profile_file)
-    except ValueError:
-        raise _fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
     except UserError as exc:
         raise _fail(exc) from None
     _say(f"wrote {profile_file}")

@@ -13,7 +13,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..engine.trace import TOPIC_BLACKBOARD, TOPIC_EVENTS, TOPIC_STATUS, TraceData
+from ..engine.trace import TOPIC_BLACKBOARD, TOPIC_STATUS, TraceData
 
 
 @dataclass
@@ -175,7 +175,3 @@ def first_divergence(a: TraceData, b: TraceData, blackboard: bool = True) -> Div
 def _short(value: Any, limit: int = 60) -> str:
     text = json.dumps(value) if not isinstance(value, str) else value
     return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def events_upto(data: TraceData, tick: int) -> list[dict]:
-    return [m for _, m in data.topic(TOPIC_EVENTS) if m.get("tick", 0) <= tick]

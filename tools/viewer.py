@@ -9,6 +9,7 @@ reads: streams of `[t, ...]` rows, rounded to what can be seen.
 from __future__ import annotations
 
 import bisect
+import html
 import itertools
 import json
 import math
@@ -124,9 +125,11 @@ def view_data(data: TraceData) -> dict[str, Any]:
     for t, m in data.topic(TOPIC_STATUS):
         status.append([m["tick"], m["tree"], m["status"], m.get("ticked"), bool(m.get("full"))])
         tick_time.append([m["tick"], _r(t)])
-    board = []
+    board, timed_board = [], []
     for t, m in data.topic(TOPIC_BLACKBOARD):
-        board.append([m["tick"], _finite(m["values"])])
+        values = _finite(m["values"])
+        board.append([m["tick"], values])
+        timed_board.append([_r(t), values])
         tick_time.append([m["tick"], _r(t)])
     tick_time.sort()
     events = [_finite(m) for _, m in data.topic(TOPIC_EVENTS)]
@@ -150,7 +153,6 @@ def view_data(data: TraceData) -> dict[str, Any]:
         [_r(t), _LEVELS.get(m.get("level", 2), "info"), m.get("message", ""), m.get("name", "")]
         for t, m in data.topic(TOPIC_LOG)
     ]
-    times_board = [[_time_of(tick, tick_time, period), values] for tick, values in board] if tick_time else []
     return {
         "meta": {
             "file": data.path.name,
@@ -177,17 +179,9 @@ def view_data(data: TraceData) -> dict[str, Any]:
         "robot": {
             "footprint_side": robot.get("footprint_side", 0.378),
             "sonars": robot.get("sonars", []),
-            "max_range": robot.get("sonar", {}).get("max_range", 6.0),
         },
-        "plots": _plots(truth, estimate, times_board),
+        "plots": _plots(truth, estimate, timed_board),
     }
-
-
-def _time_of(tick: int, tick_time: list[list], period: float) -> float:
-    """The time of a tick, from the nearest recorded (tick, time) pair at or before it."""
-    i = max(bisect.bisect_right(tick_time, [tick, math.inf]) - 1, 0)
-    row = tick_time[i]
-    return _r(row[1] + (tick - row[0]) * period)
 
 
 def page_html(data: TraceData) -> str:
@@ -195,11 +189,7 @@ def page_html(data: TraceData) -> str:
     template = resources.files("shelterbot.tools").joinpath("viewer_page.html").read_text(encoding="utf-8")
     body = json.dumps(view_data(data), separators=(",", ":"), allow_nan=False)
     body = body.replace("</", "<\\/")  # never ends the <script> element early
-    return template.replace("/*TRACE_DATA*/null", body, 1).replace("{{TITLE}}", _html_escape(data.path.name))
-
-
-def _html_escape(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return template.replace("/*TRACE_DATA*/null", body, 1).replace("{{TITLE}}", html.escape(data.path.name))
 
 
 def write_page(data: TraceData, out: Path) -> Path:
