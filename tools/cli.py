@@ -17,6 +17,7 @@ from rich.table import Table
 
 from ..engine.errors import UserError, format_diagnostics
 from .cli_robot import register as register_robot_commands
+from .cli_support import fail, make_backend
 from .cli_trace import trace_app
 
 app = typer.Typer(
@@ -41,11 +42,6 @@ class Format(StrEnum):
 
 def bundled_mission(name: str) -> Path:
     return Path(str(resources.files("shelterbot.missions").joinpath(name)))
-
-
-def _fail(exc: UserError, code: int = 2) -> typer.Exit:
-    print(format_diagnostics(exc.diagnostics), file=sys.stderr)
-    return typer.Exit(code)
 
 
 def _setup_logging(verbose: bool) -> None:
@@ -76,7 +72,7 @@ def validate(
     try:
         sets = parse_overrides(overrides or [])
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     results = []
     for path in files:
         try:
@@ -164,7 +160,7 @@ def render(
     try:
         text = draw(load_mission(file, parse_overrides(overrides or [])), output)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     if text is not None:
         print(text)
     else:
@@ -297,9 +293,9 @@ def _execute(
         loaded = load_mission(path, parse_overrides(overrides or []))
         if hal.startswith("serial:"):
             prior = _load_map_or_exit(map_file).prior()
-        backend = _make_hal(hal, loaded, map_file, seed, faults, realtime, camera)
+        backend = make_backend(hal, loaded.robot, map_file, seed, faults, realtime, camera)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     if not quiet:
         _setup_logging(False)
     trace_path = None
@@ -389,13 +385,13 @@ def batch(
             load_map(path)
         Faults.parse(faults)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     trace_dir = str(output / "traces") if traces else None
     if trace_dir:
         Path(trace_dir).mkdir(parents=True, exist_ok=True)
     jobs = batching.make_jobs(names, arenas, seed, [str(p) for p in maps or []], duration, faults, trace_dir)
     if not jobs:
-        raise _fail(UserError.single("--arenas", "nothing-to-run", "no runs: give --arenas N or --maps FILE"))
+        raise fail(UserError.single("--arenas", "nothing-to-run", "no runs: give --arenas N or --maps FILE"))
     workers = workers or os.cpu_count() or 1
     rows: list[dict] = []
     t0 = time.perf_counter()
@@ -447,42 +443,13 @@ def batch(
     raise typer.Exit(1 if failed or len(rows) < len(jobs) else 0)
 
 
-def _make_hal(
-    name: str, mission, map_file: Path | None, seed: int, faults: str | None, realtime: bool, camera: str | None = None
-):
-    """The HAL backend named on the command line, for this mission's robot."""
-    from ..hal.base import clock_only_hal
-
-    if name == "clock":
-        return clock_only_hal(realtime)
-    if name.startswith("serial:"):
-        from ..hal.cameras import open_camera
-        from ..hal.serial_backend import make_serial_hal
-
-        device = open_camera(camera, mission.robot) if camera else None
-        return make_serial_hal(name, mission.robot, device)
-    if name == "sim":
-        from ..hal.sim import make_sim_hal
-        from ..maps.io import load_map
-        from ..sim.faults import Faults
-
-        arena, _ = load_map(map_file)
-        backend = make_sim_hal(arena, mission.robot, seed, Faults.parse(faults))
-        if realtime:
-            backend.clock.pace_to_wall()
-        return backend
-    raise UserError.single(
-        "--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, serial:PORT?baud=N, clock"
-    )
-
-
 def _load_map_or_exit(file: Path | None, goal_is_site: bool = True):
     from ..maps.io import load_map
 
     try:
         arena, notes = load_map(file, goal_is_site)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     for note in notes:
         err.print(f"note: {note}", markup=False, highlight=False)
     return arena

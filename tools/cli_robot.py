@@ -3,18 +3,13 @@
 from __future__ import annotations
 
 import signal
-import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from ..engine.errors import UserError, format_diagnostics
-
-
-def _fail(exc: UserError) -> typer.Exit:
-    print(format_diagnostics(exc.diagnostics), file=sys.stderr)
-    return typer.Exit(2)
+from ..engine.errors import UserError
+from .cli_support import fail, make_backend
 
 
 def board_emulator(
@@ -45,7 +40,7 @@ def board_emulator(
         profile = load_profile(robot)
         parsed = Faults.parse(faults)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
 
     def log(line: str) -> None:
         print(line, flush=True)
@@ -78,12 +73,13 @@ def replay(
     from ..engine.trace import read_trace
     from ..hal.replay import make_replay_hal
     from ..maps.io import load_map
+    from .cli_trace import print_divergence
     from .rounds import play_round
     from .trace_report import Timeline, first_divergence
 
     out = Console()
     if not recording.exists():
-        raise _fail(UserError.single(str(recording), "file", "no such trace file"))
+        raise fail(UserError.single(str(recording), "file", "no such trace file"))
     data = read_trace(recording)
     meta = data.metadata
     try:
@@ -102,7 +98,7 @@ def replay(
         arena, _ = load_map(chosen)
         hal = make_replay_hal(data, loaded.robot)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     recorded = Timeline.of(data)
     seed = int(meta.get("seed", 0))
     rate = float(meta.get("rate_hz", 10.0))
@@ -116,9 +112,7 @@ def replay(
     if found is None:
         out.print("[green]no divergence[/]: every decision matches the recording")
         return
-    out.print(f"[red]diverges at tick {found.tick}[/] ({found.what}):", highlight=False)
-    for line in found.details[:20]:
-        out.print(f"  {line}", highlight=False, markup=False)
+    print_divergence(found, "the replay diverges")
     raise typer.Exit(1)
 
 
@@ -137,9 +131,9 @@ def teleop(
     try:
         arena, _ = load_map(map_file)
         profile = load_profile(robot)
-        backend = _backend(hal, profile, map_file, seed)
+        backend = make_backend(hal, profile, map_file, seed, realtime=True)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     try:
         teleop_tool.main(backend, profile, arena.prior(), seed)
     finally:
@@ -159,23 +153,6 @@ def _start_profile(profile_file: Path, robot: str):
     from ..hal.profiles import load_profile
 
     return load_profile(str(profile_file) if profile_file.exists() else robot)
-
-
-def _backend(hal: str, profile, map_file: Path | None, seed: int):
-    from ..maps.io import load_map
-
-    if hal == "sim":
-        from ..hal.sim import make_sim_hal
-
-        arena, _ = load_map(map_file)
-        backend = make_sim_hal(arena, profile, seed)
-        backend.clock.pace_to_wall()
-        return backend
-    if hal.startswith("serial:"):
-        from ..hal.serial_backend import make_serial_hal
-
-        return make_serial_hal(hal, profile)
-    raise UserError.single("--hal", "bad-hal", f"unknown HAL backend '{hal}'", "use sim or serial:PORT")
 
 
 def _ask(prompt: str) -> str:
@@ -207,7 +184,7 @@ def calibrate_sonar_command(
 
     try:
         profile = _start_profile(profile_file, robot)
-        backend = _backend(hal, profile, map_file, seed)
+        backend = make_backend(hal, profile, map_file, seed, realtime=True)
         try:
             names = tuple(n.strip() for n in sonars.split(",") if n.strip())
             profile = calibrate_sonar(backend, profile, _ask, _say, names, samples, drive_step)
@@ -215,7 +192,7 @@ def calibrate_sonar_command(
             backend.close()
         save_profile(profile, profile_file)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     _say(f"wrote {profile_file}")
 
 
@@ -250,7 +227,7 @@ def calibrate_vision_command(
             raise UserError.single("calibrate vision", "no-source", "give --images FOLDER or --camera SPEC")
         save_profile(profile, profile_file)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     _say(f"wrote {profile_file}")
 
 
@@ -269,17 +246,17 @@ def calibrate_servo_command(
     try:
         steps = tuple(int(p) for p in pulses.split(",") if p.strip())
     except ValueError:
-        raise _fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
+        raise fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
     try:
         profile = _start_profile(profile_file, robot)
-        backend = _backend(hal, profile, None, 0)
+        backend = make_backend(hal, profile, realtime=True)
         try:
             profile = calibrate_servo(backend, profile, _ask, _say, joint, steps, settle)
         finally:
             backend.close()
         save_profile(profile, profile_file)
     except UserError as exc:
-        raise _fail(exc) from None
+        raise fail(exc) from None
     _say(f"wrote {profile_file}")
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 import webbrowser
 from pathlib import Path
 from typing import Annotated
@@ -13,7 +12,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.tree import Tree
 
-from ..engine.errors import UserError, format_diagnostics
+from ..engine.errors import UserError
+from .cli_support import fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
 out = Console()
@@ -27,16 +27,14 @@ def _read(file: Path):
     from ..engine.trace import read_trace
 
     if not file.exists():
-        problem = UserError.single(str(file), "file", "no such trace file")
-        print(format_diagnostics(problem.diagnostics), file=sys.stderr)
-        raise typer.Exit(2)
+        raise fail(UserError.single(str(file), "file", "no such trace file"))
     data = read_trace(file)
     if not data.trees():
-        problem = UserError.single(
-            str(file), "not-a-trace", "this file holds no shelterbot tree", "give a trace written by shelterbot run"
+        raise fail(
+            UserError.single(
+                str(file), "not-a-trace", "this file holds no shelterbot tree", "give a trace written by shelterbot run"
+            )
         )
-        print(format_diagnostics(problem.diagnostics), file=sys.stderr)
-        raise typer.Exit(2)
     if not data.complete:
         err.print(f"[yellow]note: {file} was not closed properly (the run was killed?); read up to its last record[/]")
     return data
@@ -162,10 +160,15 @@ def trace_diff(
     if found is None:
         out.print("the two runs agree at every tick")
         return
-    out.print(f"the runs diverge at tick {found.tick} ({found.what}):", highlight=False)
+    print_divergence(found, "the runs diverge")
+    raise typer.Exit(1)
+
+
+def print_divergence(found, heading: str) -> None:
+    """Where and how two runs part (`trace diff`, `replay`): the tick, then up to 20 differences."""
+    out.print(f"{heading} at tick {found.tick} ({found.what}):", highlight=False)
     for line in found.details[:20]:
         out.print(f"  {line}", highlight=False, markup=False)
-    raise typer.Exit(1)
 
 
 @trace_app.command("view")

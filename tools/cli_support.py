@@ -1,0 +1,52 @@
+"""What every `shelterbot` command shares: one way to report a user's mistake, one way to build
+the HAL backend named on the command line."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from ..engine.errors import UserError, format_diagnostics
+
+
+def fail(exc: UserError, code: int = 2) -> typer.Exit:
+    """Print the diagnostics (file, line, column, what to do) and return the exit to raise."""
+    print(format_diagnostics(exc.diagnostics), file=sys.stderr)
+    return typer.Exit(code)
+
+
+def make_backend(
+    name: str,
+    profile: Any,
+    map_file: Path | None = None,
+    seed: int = 0,
+    faults: str | None = None,
+    realtime: bool = False,
+    camera: str | None = None,
+) -> Any:
+    """The HAL backend `name` (clock, sim, serial:PORT?...) for a robot profile."""
+    from ..hal.base import clock_only_hal
+
+    if name == "clock":
+        return clock_only_hal(realtime)
+    if name.startswith("serial:"):
+        from ..hal.cameras import open_camera
+        from ..hal.serial_backend import make_serial_hal
+
+        return make_serial_hal(name, profile, open_camera(camera, profile) if camera else None)
+    if name == "sim":
+        from ..hal.sim import make_sim_hal
+        from ..maps.io import load_map
+        from ..sim.faults import Faults
+
+        arena, _ = load_map(map_file)
+        backend = make_sim_hal(arena, profile, seed, Faults.parse(faults))
+        if realtime:
+            backend.clock.pace_to_wall()
+        return backend
+    raise UserError.single(
+        "--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, serial:PORT?baud=N, clock"
+    )
