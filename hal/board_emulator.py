@@ -241,16 +241,13 @@ class BoardEmulator:
             w.arm.command(s[Servo.SHOULDER], s[Servo.ELBOW], s[Servo.GRIPPER])
         hopper = self.profile.hopper
         if hopper is not None:
-            a, b = hopper.flipper_a_us, hopper.flipper_b_us
-            w.hopper.flipper = "A" if abs(s[Servo.FLIPPER] - a) <= abs(s[Servo.FLIPPER] - b) else "B"
-            open_ = abs(s[Servo.DOOR] - hopper.door_open_us) < abs(s[Servo.DOOR] - hopper.door_closed_us)
+            w.hopper.flipper = hopper.flipper_at(s[Servo.FLIPPER])
+            open_ = hopper.door_open_at(s[Servo.DOOR])
             if open_ != w.hopper.door_open:
                 w.set_door(open_)
         channel = self.profile.channel
         if channel is not None:
-            open_ = abs(s[Servo.REAR_WALL] - channel.rear_wall_open_us) < abs(
-                s[Servo.REAR_WALL] - channel.rear_wall_closed_us
-            )
+            open_ = channel.rear_wall_open_at(s[Servo.REAR_WALL])
             if open_ != w.channel_open:
                 w.set_rear_wall(open_)
 

@@ -122,12 +122,22 @@ class HopperSpec(_Spec):
     door_open_us: float
     flipper_delay_s: float = Field(2.0, ge=0)
 
+    def flipper_at(self, pulse_us: float) -> str:
+        """The flipper position a servo pulse puts it in: the nearer of A and B."""
+        return "A" if abs(pulse_us - self.flipper_a_us) <= abs(pulse_us - self.flipper_b_us) else "B"
+
+    def door_open_at(self, pulse_us: float) -> bool:
+        return abs(pulse_us - self.door_open_us) < abs(pulse_us - self.door_closed_us)
+
 
 class ChannelSpec(_Spec):
     width: float = Field(0.09, gt=0)
     capacity: int = Field(8, ge=1)
     rear_wall_closed_us: float
     rear_wall_open_us: float
+
+    def rear_wall_open_at(self, pulse_us: float) -> bool:
+        return abs(pulse_us - self.rear_wall_open_us) < abs(pulse_us - self.rear_wall_closed_us)
 
 
 class VisionSpec(_Spec):

@@ -299,20 +299,23 @@ class SerialHopper(_Device):
         t, r = self.link.report()
         h = self.profile.hopper
         flipper_us, door_us = (*r.servos_us, 0, 0, 0, 0, 0)[3:5]
-        flipper = "A" if abs(flipper_us - h.flipper_a_us) <= abs(flipper_us - h.flipper_b_us) else "B"
-        door_open = abs(door_us - h.door_open_us) < abs(door_us - h.door_closed_us)
-        return HopperState(t, flipper, door_open, ())  # the board cannot count the blocks in the columns
+        return HopperState(
+            t, h.flipper_at(flipper_us), h.door_open_at(door_us), ()
+        )  # the board cannot count the blocks in the columns
 
 
+@dataclass
 class SerialHal(Hal):
-    """A HAL whose `fault` says when the board is gone for good (the engine then stops the run)."""
+    """A HAL over the board link: `health` says when the board is gone for good (the engine then
+    stops the run), `stats` gives the link's figures, `stop_all` sends STOP, `close` closes the port."""
+
+    link: BoardLink | None = None
 
     def health(self) -> str | None:
-        link = self.devices.get("link")
-        return link.fault if link is not None else None
+        return self.link.fault if self.link is not None else None
 
     def stats(self) -> dict[str, Any]:
-        link = self.devices["link"]
+        link = self.link
         d = link.decoder.stats
         return {
             "board": link.board.name if link.board else None,
@@ -326,9 +329,13 @@ class SerialHal(Hal):
 
     def stop_all(self) -> None:
         super().stop_all()
-        link = self.devices.get("link")
-        if link is not None:
-            link.send(Msg.STOP)
+        if self.link is not None:
+            self.link.send(Msg.STOP)
+
+    def close(self) -> None:
+        super().close()
+        if self.link is not None:
+            self.link.close()
 
 
 def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> SerialHal:
@@ -350,6 +357,4 @@ def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> 
     if camera is not None:
         camera.clock = clock  # frames are stamped by the HAL clock, as every reading is
         devices["camera"] = camera
-    hal = SerialHal(clock, devices, name="serial")
-    hal.devices["link"] = link  # closed last by Hal.close (after STOP)
-    return hal
+    return SerialHal(clock, devices, name="serial", link=link)
