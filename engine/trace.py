@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -225,24 +226,29 @@ class TraceData:
     def events(self) -> list[dict]:
         return [m for _, m in self.topic(TOPIC_EVENTS)]
 
-    def statuses(self) -> dict[int, list[str]]:
-        """Every node's status at every recorded tick, rebuilt from the snapshots and the changes.
-
-        Ids belong to the tree current at that tick (a mission switch writes a new one)."""
-        out: dict[int, list[str]] = {}
+    def status_records(self) -> Iterator[tuple[float, dict, list[str], set[int]]]:
+        """Each status record with every node's status and the nodes ticked, rebuilt from the
+        snapshots and the changes: (time, record, statuses, ticked). Ids belong to the record's tree
+        (a mission switch writes a new one); traces from before `ticked` was recorded give empty sets."""
         sizes = {m["tree"]: len(m["nodes"]) for m in self.trees()}
         current: list[str] = []
+        ticked: set[int] = set()
         which = None
-        for _, msg in self.topic(TOPIC_STATUS):
+        for t, msg in self.topic(TOPIC_STATUS):
             if msg["tree"] != which:
                 which = msg["tree"]
-                current = ["invalid"] * sizes.get(which, 0)
+                current, ticked = ["invalid"] * sizes.get(which, 0), set()
+            current = list(current)
             for key, status in msg["status"].items():
-                i = int(key)
-                if i < len(current):
-                    current[i] = status
-            out[msg["tick"]] = list(current)
-        return out
+                if int(key) < len(current):
+                    current[int(key)] = status
+            if "ticked" in msg:
+                ticked = set(msg["ticked"])
+            yield t, msg, current, ticked
+
+    def statuses(self) -> dict[int, list[str]]:
+        """Every node's status at every recorded tick."""
+        return {msg["tick"]: status for _, msg, status, _ in self.status_records()}
 
     def blackboard_at(self, tick: int) -> dict[str, Any]:
         values: dict[str, Any] = {}

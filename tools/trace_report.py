@@ -13,7 +13,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..engine.trace import TOPIC_BLACKBOARD, TOPIC_STATUS, TraceData
+from ..engine.trace import TOPIC_BLACKBOARD, TraceData
 
 
 @dataclass
@@ -39,22 +39,10 @@ class Timeline:
     def of(cls, data: TraceData) -> Timeline:
         trees = {m["tree"]: m for m in data.trees()}
         timeline = cls(data, trees)
-        status: list[str] = []
-        ticked: set[int] = set()
-        which = None
         times: list[tuple[int, float]] = []
-        for t, msg in data.topic(TOPIC_STATUS):
-            if msg["tree"] != which:
-                which = msg["tree"]
-                status = ["invalid"] * len(trees.get(which, {"nodes": []})["nodes"])
-                ticked = set()
-            status = list(status)
-            for key, value in msg["status"].items():
-                if int(key) < len(status):
-                    status[int(key)] = value
-            if "ticked" in msg:
-                ticked = set(msg["ticked"])
-            state = TickState(msg["tick"], trees.get(which, {"nodes": [], "mission": "?"}), status, ticked)
+        for t, msg, status, ticked in data.status_records():
+            tree = trees.get(msg["tree"], {"nodes": [], "mission": "?"})
+            state = TickState(msg["tick"], tree, status, ticked)
             if timeline.ticks and timeline.ticks[-1] == msg["tick"]:
                 timeline.states[-1] = state  # a halt record after the tick's own
             else:
