@@ -9,6 +9,7 @@ from typing import Literal
 import numpy as np
 
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
+from ..engine.trace import pose_in_frame
 from ..maps.grid import OccupancyGrid
 from .block_memory import BlockMemory
 from .localization import LocalizationParams, ParticleFilter
@@ -192,18 +193,7 @@ class Localize(Leaf):
         if self._pose_channel is None:
             self._pose_channel = trace.channel("/localization/pose", "foxglove.PoseInFrame")
             self._particles_channel = trace.channel("/localization/particles", "shelterbot.Particles")
-        half = pose[2] / 2
-        self._pose_channel.write(
-            t,
-            {
-                "timestamp": {"sec": int(t), "nsec": int((t - int(t)) * 1e9)},
-                "frame_id": "map",
-                "pose": {
-                    "position": {"x": pose[0], "y": pose[1], "z": 0.0},
-                    "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
-                },
-            },
-        )
+        self._pose_channel.write(t, pose_in_frame(t, float(pose[0]), float(pose[1]), float(pose[2])))
         tick = self._values.get("tick", 0)
         if tick % 5 == 0:
             self._particles_channel.write(t, {"particles": pf.thinned(100)})

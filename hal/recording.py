@@ -16,6 +16,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..engine.trace import stamp
 from .base import Hal
 
 COMPRESSED_IMAGE_SCHEMA = {
@@ -36,12 +37,6 @@ _COMMANDS = {
     "hopper": ("set_flipper", "set_door"),
     "channel": ("set_rear_wall",),
 }
-
-
-def stamp(t: float) -> dict[str, int]:
-    """A foxglove `time` from seconds."""
-    sec = math.floor(t)
-    return {"sec": int(sec), "nsec": int((t - sec) * 1e9)}
 
 
 def reading_to_json(reading: Any) -> dict[str, Any]:

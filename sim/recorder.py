@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..hal.recording import stamp
+from ..engine.trace import foxglove_pose, pose_in_frame, stamp
 from ..maps.model import BLOCK_SIZE_M
 from .camera import COLOURS_RGB
 from .world import SimWorld
@@ -24,14 +24,6 @@ _MOVED_M = 0.005
 
 def _colour(rgba: tuple[float, float, float, float]) -> dict[str, float]:
     return dict(zip("rgba", rgba, strict=True))
-
-
-def _pose(x: float, y: float, z: float = 0.0, theta: float = 0.0) -> dict[str, Any]:
-    half = theta / 2
-    return {
-        "position": {"x": x, "y": y, "z": z},
-        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
-    }
 
 
 def _entity(t: float, entity_id: str, **primitives: Any) -> dict[str, Any]:
@@ -55,7 +47,7 @@ def _wall_lines(rings: list[list[tuple[float, float]]], rgba: tuple[float, float
             points += [{"x": a[0], "y": a[1], "z": 0.0}, {"x": b[0], "y": b[1], "z": 0.0}]
     return {
         "type": LINE_LIST,
-        "pose": _pose(0.0, 0.0),
+        "pose": foxglove_pose(0.0, 0.0),
         "thickness": 0.02,
         "scale_invariant": False,
         "points": points,
@@ -68,7 +60,7 @@ def _wall_lines(rings: list[list[tuple[float, float]]], rgba: tuple[float, float
 def _cube(x: float, y: float, theta: float, height: float, colour: str, alpha: float = 1.0) -> dict[str, Any]:
     r, g, b = (c / 255 for c in COLOURS_RGB.get(colour, (128, 128, 128)))
     return {
-        "pose": _pose(x, y, height / 2, theta),
+        "pose": foxglove_pose(x, y, height / 2, theta),
         "size": {"x": BLOCK_SIZE_M, "y": BLOCK_SIZE_M, "z": height},
         "color": _colour((r, g, b, alpha)),
     }
@@ -92,7 +84,7 @@ class WorldRecorder:
         hidden = [list(map(tuple, poly)) for poly in arena.hidden_walls] if arena.hidden_walls else []
         sites = [
             {
-                "pose": _pose(s.x, s.y),
+                "pose": foxglove_pose(s.x, s.y),
                 "size": {"x": 0.6, "y": 0.6, "z": 0.001},
                 "color": _colour((0.2, 0.7, 0.3, 0.35)),
             }
@@ -100,7 +92,7 @@ class WorldRecorder:
         ]
         fiducials = [
             {
-                "pose": _pose(f.x, f.y, 0.3),
+                "pose": foxglove_pose(f.x, f.y, 0.3),
                 "size": {"x": 2 * f.top_radius, "y": 2 * f.top_radius, "z": 2 * f.top_radius},
                 "color": _colour((*(c / 255 for c in COLOURS_RGB.get(f.top_colour, (128, 128, 128))), 1.0)),
             }
@@ -136,7 +128,7 @@ class WorldRecorder:
 
     def tick(self, t: float) -> None:
         x, y, theta = self.world.pose
-        self.pose.write(t, {"timestamp": stamp(t), "frame_id": "map", "pose": _pose(x, y, 0.0, theta)})
+        self.pose.write(t, pose_in_frame(t, x, y, theta))
         now = self._blocks_now()
         if not self._moved(now):
             return
