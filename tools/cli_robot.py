@@ -155,6 +155,23 @@ def _start_profile(profile_file: Path, robot: str):
     return load_profile(str(profile_file) if profile_file.exists() else robot)
 
 
+def _calibrate_on_robot(profile_file: Path, robot: str, hal: str, map_file: Path | None, seed: int, procedure) -> None:
+    """Run `procedure(backend, profile) -> profile` on the robot named by `hal`, then write the profile."""
+    from .calibrate import save_profile
+
+    try:
+        profile = _start_profile(profile_file, robot)
+        backend = make_backend(hal, profile, map_file, seed, realtime=True)
+        try:
+            profile = procedure(backend, profile)
+        finally:
+            backend.close()
+        save_profile(profile, profile_file)
+    except UserError as exc:
+        raise fail(exc) from None
+    _say(f"wrote {profile_file}")
+
+
 def _ask(prompt: str) -> str:
     try:
         return input(prompt)
@@ -180,20 +197,17 @@ def calibrate_sonar_command(
     seed: Annotated[int, typer.Option(help="seed of the simulated world")] = 0,
 ) -> None:
     """Prompt for measured distances to a wall, fit the sonar conversion and the outlier range."""
-    from .calibrate import calibrate_sonar, save_profile
+    from .calibrate import calibrate_sonar
 
-    try:
-        profile = _start_profile(profile_file, robot)
-        backend = make_backend(hal, profile, map_file, seed, realtime=True)
-        try:
-            names = tuple(n.strip() for n in sonars.split(",") if n.strip())
-            profile = calibrate_sonar(backend, profile, _ask, _say, names, samples, drive_step)
-        finally:
-            backend.close()
-        save_profile(profile, profile_file)
-    except UserError as exc:
-        raise fail(exc) from None
-    _say(f"wrote {profile_file}")
+    names = tuple(n.strip() for n in sonars.split(",") if n.strip())
+    _calibrate_on_robot(
+        profile_file,
+        robot,
+        hal,
+        map_file,
+        seed,
+        lambda backend, profile: calibrate_sonar(backend, profile, _ask, _say, names, samples, drive_step),
+    )
 
 
 @calibrate_app.command("vision")
@@ -241,23 +255,20 @@ def calibrate_servo_command(
     settle: Annotated[float, typer.Option(help="seconds to let the servo get there", min=0)] = 1.5,
 ) -> None:
     """Send the joint to a series of pulses and prompt for the measured angle at each: the pulse/angle table."""
-    from .calibrate import calibrate_servo, save_profile
+    from .calibrate import calibrate_servo
 
     try:
         steps = tuple(int(p) for p in pulses.split(",") if p.strip())
     except ValueError:
         raise fail(UserError.single("--pulses", "bad-pulses", f"'{pulses}' is not a list of pulses")) from None
-    try:
-        profile = _start_profile(profile_file, robot)
-        backend = make_backend(hal, profile, realtime=True)
-        try:
-            profile = calibrate_servo(backend, profile, _ask, _say, joint, steps, settle)
-        finally:
-            backend.close()
-        save_profile(profile, profile_file)
-    except UserError as exc:
-        raise fail(exc) from None
-    _say(f"wrote {profile_file}")
+    _calibrate_on_robot(
+        profile_file,
+        robot,
+        hal,
+        None,
+        0,
+        lambda backend, profile: calibrate_servo(backend, profile, _ask, _say, joint, steps, settle),
+    )
 
 
 def register(app: typer.Typer) -> None:
