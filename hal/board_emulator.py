@@ -286,7 +286,10 @@ class BoardEmulator:
                 self._open()
             if self.master is not None:
                 try:
-                    ready, _, _ = select.select([self.master], [], [], max(0.0, min(next_report - now, period)))
+                    wait = min(next_report - now, period)
+                    if self._pwm != (0, 0) and not self._tripped:  # wake in time to trip the watchdog
+                        wait = min(wait, self._last_rx + WATCHDOG_S - now)
+                    ready, _, _ = select.select([self.master], [], [], max(0.0, wait))
                 except InterruptedError:
                     ready = []
                 if ready:
