@@ -134,7 +134,7 @@ def calibrate_sonar(
         }
     )
     say(
-        f"fit: range = {sonar.scale:.4f} x reading + {sonar.offset:+.4f} m; residual {noise * 1000:.1f} mm; "
+        f"fit: range = {sonar.scale:.4f} x reading {sonar.offset:+.4f} m; residual {noise * 1000:.1f} mm; "
         f"valid from {sonar.min_range:.2f} to {sonar.max_range:.2f} m"
     )
     return profile.model_copy(update={"sonar": sonar})
