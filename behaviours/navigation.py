@@ -22,12 +22,20 @@ from .planning import (
 from .sensing import wheel_travel
 
 
+def footprint_cspace(ctx: RunContext, grid) -> CSpace:
+    """The C-space of `grid` for this robot: its square base and the hopper behind it."""
+    profile = robot_profile(ctx)
+    hopper = profile.hopper
+    tail = (hopper.rear_x, hopper.half_width) if hopper is not None else None
+    return CSpace(grid, profile.footprint_side, tail=tail)
+
+
 def cspace(ctx: RunContext) -> CSpace:
     """The C-space of the robot's own map (rebuilt when mapping has grown it)."""
     rmap = robot_map(ctx)
     cached = ctx.services.get("cspace")
     if cached is None or cached.grid is not rmap.grid:
-        cached = CSpace(rmap.grid, robot_profile(ctx).footprint_side)
+        cached = footprint_cspace(ctx, rmap.grid)
         ctx.services["cspace"] = cached
     return cached
 
@@ -38,7 +46,7 @@ def cspace_with_blocks(ctx: RunContext, pose, keep_clear: float = 0.22) -> CSpac
     squares = block_memory(ctx).obstacles((pose[0], pose[1]), keep_clear)
     if not squares:
         return None
-    return CSpace(robot_map(ctx).grid.with_polygons(squares), robot_profile(ctx).footprint_side)
+    return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
 
 
 def reachable(ctx: RunContext, pose) -> object:
@@ -120,8 +128,13 @@ class ChooseSite(Leaf):
             if goal is not None:
                 self.write("goal", goal)
                 return Status.SUCCESS
-        stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach)
-        goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
+        towers = [(tx, ty) for tx, ty, _ in released]
+        goal = None
+        for max_offset in (0.2, 0.45):  # farther off only when the towers standing leave no room near
+            stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, max_offset, towers)
+            goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
+            if goal is not None or not towers:
+                break
         if goal is None:
             goal = list(stops[0]) if stops else [x, y, approach]
         goal = [float(v) for v in goal]
@@ -136,7 +149,7 @@ class ChooseSite(Leaf):
         tower by a few centimetres, which the planner's margin would refuse)."""
         x, y, h = last
         c, s = math.cos(h), math.sin(h)
-        walls = CSpace(robot_map(self.ctx).walls_grid(), robot_profile(self.ctx).footprint_side)
+        walls = footprint_cspace(self.ctx, robot_map(self.ctx).walls_grid())
         for side in (1.0, -1.0):
             tx, ty = x - side * self.args.spacing * s, y + side * self.args.spacing * c
             stop = (tx + back * c, ty + back * s, h)
@@ -374,10 +387,34 @@ class RecoverFromCollision(Leaf):
 
     def start(self) -> None:
         now = self.ctx.clock.now()
-        self.back_until = now + self.args.back_up / self.args.speed
         angle = float(self.ctx.rng.uniform(0.6, math.pi))
-        self.turn = 1.2 if self.ctx.rng.random() < 0.5 else -1.2
+        sign = 1.0 if self.ctx.rng.random() < 0.5 else -1.0
+        back = self.args.back_up
+        pose = self.ctx.blackboard.values.get("pose")
+        if pose is not None and self.ctx.prior_map is not None:
+            back, sign = self._room(pose, back, angle, sign)
+        self.back_until = now + back / self.args.speed
+        self.turn = 1.2 * sign
         self.turn_until = self.back_until + angle / abs(self.turn)
+
+    def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float]:
+        """Blind backing up is what knocks over a tower just released behind the robot: back up only
+        as far as the robot's map has room for (the bare footprint, hopper and all), and turn the way
+        the map leaves free if only one is. A pose the map already finds in a wall is not trusted: then
+        the reflex as the document has it."""
+        space = cspace(self.ctx).without_margin()
+        x, y, th = pose
+        if not space.valid(x, y, th):
+            return back, sign
+        free = 0.0
+        while free + 0.02 <= back + 1e-9 and space.valid(
+            x - (free + 0.02) * math.cos(th), y - (free + 0.02) * math.sin(th), th
+        ):
+            free += 0.02
+        bx, by = x - free * math.cos(th), y - free * math.sin(th)
+        if not space.turn_valid(bx, by, th, th + sign * angle) and space.turn_valid(bx, by, th, th - sign * angle):
+            sign = -sign
+        return free, sign
 
     def step(self) -> Status:
         now = self.ctx.clock.now()

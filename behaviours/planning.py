@@ -28,26 +28,47 @@ class CSpace:
     The check is of the footprint itself, not a disc: points every cell along the square's edges
     (grown by `margin`) are looked up in the grid. The distance transform answers most queries at
     once: a centre farther from every wall than the circumscribed radius is free whatever the
-    heading, one nearer than the inscribed radius is blocked."""
+    heading, one nearer than the inscribed radius is blocked.
 
-    def __init__(self, grid: OccupancyGrid, side: float, margin: float = 0.03):
+    `tail` = (rear_x, half_width) adds what sticks out behind the base (the hopper) to the
+    footprint, grown by the margin too: it sweeps the widest circle when the robot turns, and it
+    is what touches a tower just released behind the robot."""
+
+    def __init__(
+        self, grid: OccupancyGrid, side: float, margin: float = 0.03, tail: tuple[float, float] | None = None
+    ):
         self.grid = grid
-        self.side, self.margin = side, margin
+        self.side, self.margin, self.tail = side, margin, tail
         half = side / 2 + margin
-        self.inner = half  # inscribed radius of the grown square
-        self.outer = half * math.sqrt(2)  # circumscribed
-        n = max(2, math.ceil(2 * half / (grid.resolution * 0.75)))
+        step = grid.resolution * 0.75
+        n = max(2, math.ceil(2 * half / step))
         t = np.linspace(-half, half, n)
-        edge = np.concatenate(
-            [
-                np.column_stack([t, np.full(n, half)]),
-                np.column_stack([t, np.full(n, -half)]),
-                np.column_stack([np.full(n, half), t]),
-                np.column_stack([np.full(n, -half), t]),
+        edges = [
+            np.column_stack([t, np.full(n, half)]),
+            np.column_stack([t, np.full(n, -half)]),
+            np.column_stack([np.full(n, half), t]),
+            np.column_stack([np.full(n, -half), t]),
+        ]
+        if tail is not None and tail[0] + side / 2 < 0:
+            rear, width = tail[0] - margin, tail[1] + margin
+            m = max(2, math.ceil((-half - rear) / step) + 1)
+            along = np.linspace(rear, -half, m)
+            across = np.linspace(-width, width, max(2, math.ceil(2 * width / step)))
+            edges += [
+                np.column_stack([along, np.full(m, width)]),
+                np.column_stack([along, np.full(m, -width)]),
+                np.column_stack([np.full(across.size, rear), across]),
             ]
-        )
+        square = np.concatenate(edges[:4])
+        edge = np.concatenate(edges)
+        self.inner = half  # inscribed radius of the grown square
+        self.outer = float(np.hypot(edge[:, 0], edge[:, 1]).max())  # circumscribed, tail and all
         self.outline = edge  # footprint outline in the robot frame
         self._ox, self._oy = np.ascontiguousarray(edge[:, 0]), np.ascontiguousarray(edge[:, 1])
+        # The grid searches' footprint: the square alone, the same every quarter turn (a tail follows
+        # the base on a straight move; the final path check has it).
+        self._square_x, self._square_y = np.ascontiguousarray(square[:, 0]), np.ascontiguousarray(square[:, 1])
+        self.square_outer = half * math.sqrt(2)
 
     def valid(self, x: float, y: float, theta: float) -> bool:
         """One pose (compiled: OMPL calls this thousands of times per plan)."""
@@ -117,7 +138,7 @@ class CSpace:
     def without_margin(self) -> CSpace:
         """The same map for the bare footprint (kept once made)."""
         if "_bare" not in self.__dict__:
-            self.__dict__["_bare"] = CSpace(self.grid, self.side, margin=0.0)
+            self.__dict__["_bare"] = CSpace(self.grid, self.side, margin=0.0, tail=self.tail)
         return self.__dict__["_bare"]
 
 
@@ -338,7 +359,7 @@ def _validity_grid(dist, occ, x0, y0, inv, ox, oy, inner, outer, gx0, gy0, r, ro
 
 
 def free_cells(cspace: CSpace, resolution: float, theta: float = 0.0) -> tuple[np.ndarray, float, float]:
-    """Grid cells (at `resolution`) where the footprint fits at heading `theta` (the square looks the
+    """Grid cells (at `resolution`) where the footprint's square fits at heading `theta` (it looks the
     same every quarter turn, so 0 covers straight moves and pi/4 diagonal ones)."""
     g = cspace.grid
     rows, cols = g.shape
@@ -349,10 +370,10 @@ def free_cells(cspace: CSpace, resolution: float, theta: float = 0.0) -> tuple[n
         g.x0,
         g.y0,
         1.0 / g.resolution,
-        cspace._ox,
-        cspace._oy,
+        cspace._square_x,
+        cspace._square_y,
         cspace.inner,
-        cspace.outer,
+        cspace.square_outer,
         g.x0,
         g.y0,
         resolution,
@@ -532,6 +553,9 @@ def exploration_goal(
     return float(best[0]), float(best[1]), float(best[2])
 
 
+TOWER_GAP_M = 0.2  # centre to centre, a new tower from one standing: a hand's width between them
+
+
 def deploy_stops(
     cspace: CSpace,
     site: tuple[float, float],
@@ -539,11 +563,17 @@ def deploy_stops(
     drive_out: float,
     approach: float = 0.0,
     max_offset: float = 0.2,
+    towers: list[tuple[float, float]] = (),
 ) -> list[Pose]:
     """Poses to stop at for a release, best first: the hopper (`hopper_back` behind the centre) over
     the site, or failing that as near it as the walls allow (up to `max_offset`: the challenge counts
     a tower within 0.3 m), with the footprint free there and `drive_out` ahead for the release.
-    Among equally near ones, headings closest to `approach` come first."""
+    Among equally near ones, headings closest to `approach` come first.
+
+    Towers already standing (`towers`) are kept clear of: the new one stands `TOWER_GAP_M` off,
+    and the stop is far enough that the robot turning on it (its hopper swings widest) cannot
+    touch one."""
+    swing = cspace.outer + TOWER_GAP_M / 2
     headings = sorted(
         (math.remainder(k * math.pi / 8, 2 * math.pi) for k in range(16)),
         key=lambda h: abs(math.remainder(h - approach, 2 * math.pi)),
@@ -560,6 +590,11 @@ def deploy_stops(
             for h in headings:
                 stop = (hx + hopper_back * math.cos(h), hy + hopper_back * math.sin(h), h)
                 out = (stop[0] + drive_out * math.cos(h), stop[1] + drive_out * math.sin(h), h)
+                if any(
+                    math.hypot(hx - tx, hy - ty) < TOWER_GAP_M or math.hypot(stop[0] - tx, stop[1] - ty) < swing
+                    for tx, ty in towers
+                ):
+                    continue
                 if cspace.valid(*stop) and cspace.motion_valid(stop, out):
                     stops.append(stop)
     return stops

@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..engine.errors import Location, UserError, did_you_mean
 from ..engine.yamlsrc import load_yaml_file, validation_diagnostics
+from ..maps.model import BLOCK_SIZE_M
 
 CAPABILITIES = (
     "drive",
@@ -128,6 +129,17 @@ class HopperSpec(_Spec):
 
     def door_open_at(self, pulse_us: float) -> bool:
         return abs(pulse_us - self.door_open_us) < abs(pulse_us - self.door_closed_us)
+
+    @property
+    def rear_x(self) -> float:
+        """Where the hopper's door is, behind the base (robot frame): its walls hold a block's
+        depth behind the columns' centre, and a little."""
+        return self.x - BLOCK_SIZE_M / 2 - 0.01
+
+    @property
+    def half_width(self) -> float:
+        """Half the hopper's width across the base: the columns, a block's half-width, the walls."""
+        return self.column_spacing / 2 + BLOCK_SIZE_M / 2 + 0.004
 
 
 class ChannelSpec(_Spec):

@@ -175,12 +175,10 @@ class SimWorld:
         else:
             shapes.append(pymunk.Poly.create_box(self.body, (side, side)))
         if p.hopper is not None:  # side walls and divider; the door is added and removed
-            hx = p.hopper.x
-            depth = BLOCK_SIZE_M / 2 + 0.01
-            wall_y = p.hopper.column_spacing / 2 + BLOCK_SIZE_M / 2 + 0.004
+            rear, wall_y = p.hopper.rear_x, p.hopper.half_width
             for y_ in (wall_y, -wall_y, 0.0):
-                shapes.append(pymunk.Segment(self.body, (-h, y_), (hx - depth, y_), 0.002))
-            self.door = pymunk.Segment(self.body, (hx - depth, -wall_y), (hx - depth, wall_y), 0.003)
+                shapes.append(pymunk.Segment(self.body, (-h, y_), (rear, y_), 0.002))
+            self.door = pymunk.Segment(self.body, (rear, -wall_y), (rear, wall_y), 0.003)
             shapes.append(self.door)
         for s in shapes:
             s.friction = 0.4
