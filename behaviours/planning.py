@@ -34,9 +34,7 @@ class CSpace:
     footprint, grown by the margin too: it sweeps the widest circle when the robot turns, and it
     is what touches a tower just released behind the robot."""
 
-    def __init__(
-        self, grid: OccupancyGrid, side: float, margin: float = 0.03, tail: tuple[float, float] | None = None
-    ):
+    def __init__(self, grid: OccupancyGrid, side: float, margin: float = 0.03, tail: tuple[float, float] | None = None):
         self.grid = grid
         self.side, self.margin, self.tail = side, margin, tail
         half = side / 2 + margin
