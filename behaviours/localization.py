@@ -255,13 +255,23 @@ class ParticleFilter:
         rms = float(np.sqrt(np.mean(misses**2)))
         # Lost or not is judged on the share of beams the best particle leaves unexplained: a wall
         # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
-        unexplained = float(np.mean(misses > self.params.explained_m))
+        # Except when the misses all lie in one direction and the beams the other ways fit: that is
+        # one obstacle the map lacks (a hidden wall filling the camera's view), not a wrong pose,
+        # which misses all round. It is left to mapping, which only a localized robot may do.
+        missed = misses > self.params.explained_m
+        one_obstacle = _one_obstacle(beams.angle, missed)
+        if one_obstacle:  # and it stands in front of the mapped walls: the readings fall short of them
+            expected = self._expected(self.particles[best : best + 1], beams)[0]
+            short = beams.range[missed] < expected[missed] - self.params.explained_m
+            one_obstacle = bool(short.mean() >= 0.5)
+        unexplained = 0.0 if one_obstacle else float(np.mean(missed))
         self.fit += 0.2 * (unexplained - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
-            self.bad_since = t if self.bad_since is None else self.bad_since
+            if not one_obstacle:
+                self.bad_since = t if self.bad_since is None else self.bad_since
             # ... if only a minority of beams miss: most missing is a wrong pose, and mapping what a
             # wrong pose sees would write false walls that then "explain" it
-            return UpdateResult(False, rms, unexplained < self.params.lost_unexplained, False)
+            return UpdateResult(False, rms, one_obstacle or unexplained < self.params.lost_unexplained, False)
         self.bad_since = None
         self.best_index = best
         if self.params.inject:
@@ -289,7 +299,7 @@ class ParticleFilter:
                 k = int(self.rng.binomial(len(self.particles), min(share, 0.5)))
                 if k:
                     self.particles[self.rng.choice(len(self.particles), k, replace=False)] = self._random_free(k)
-        return UpdateResult(True, rms, False, resampled)
+        return UpdateResult(True, rms, one_obstacle, resampled)
 
     # ---- estimates ---------------------------------------------------------------------------
 
@@ -328,3 +338,15 @@ class ParticleFilter:
         """A few particles for the viewer (a systematic draw, so they show the distribution)."""
         index = _systematic(self.weights, None)[:: max(1, len(self.weights) // k)]
         return [[round(float(v), 3) for v in self.particles[i]] for i in index]
+
+
+def _one_obstacle(angles: np.ndarray, missed: np.ndarray, sector: float = 0.6, beyond: float = 0.9) -> bool:
+    """Whether the missed beams all point within `sector` radians of one direction while some beam
+    more than `beyond` from it fits the map (a side sonar, say)."""
+    if not missed.any() or missed.all():
+        return False
+    a = angles[missed]
+    centre = math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean()))
+    if np.abs(_wrap(a - centre)).max() > sector:
+        return False
+    return bool((~missed & (np.abs(_wrap(angles - centre)) > beyond)).any())
