@@ -56,6 +56,9 @@ class LocalizationParams(BaseModel):
     max_beams: int = Field(12, ge=2, le=200, description="beams used per correction (AMCL's max_beams)")
     anneal: float = Field(0.1, ge=0, le=1, description="likelihood exponent while the cloud is wide (0: off)")
     global_particles: int = Field(5000, ge=10, le=50000, description="particles after a uniform reset")
+    obstacle_excuse_s: float = Field(
+        4.0, ge=0, description="misses in one direction count as an unmapped obstacle, not lost, this long"
+    )
     update_min_m: float = Field(0.03, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
     update_min_rad: float = Field(0.05, ge=0, description="or this much turning (update_min_a)")
 
@@ -131,6 +134,7 @@ class ParticleFilter:
         self.weights = np.full(n, 1.0 / n)
         self.best_index = 0
         self.bad_since: float | None = None
+        self.obstacle_since: float | None = None  # since when misses have been excused as one obstacle
         self.w_slow = self.w_fast = 0.0
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
         self.fit = 0.0  # running share of beams the best particle leaves unexplained
@@ -151,7 +155,7 @@ class ParticleFilter:
         self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))
         self._uniform_weights()
         if not keep_fit:
-            self.bad_since = None
+            self.bad_since = self.obstacle_since = None
             self.fit = 0.0
             self._was_lost = False
 
@@ -162,7 +166,7 @@ class ParticleFilter:
         count with KLD sampling); resampling brings the count back down once they agree."""
         self.particles = self._random_free(max(self.params.global_particles, self.params.particles))
         self._uniform_weights()
-        self.bad_since = None
+        self.bad_since = self.obstacle_since = None
         self.fit = 0.0
 
     def _random_free(self, n: int) -> np.ndarray:
@@ -257,13 +261,21 @@ class ParticleFilter:
         # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
         # Except when the misses all lie in one direction and the beams the other ways fit: that is
         # one obstacle the map lacks (a hidden wall filling the camera's view), not a wrong pose,
-        # which misses all round. It is left to mapping, which only a localized robot may do.
+        # which misses all round. It is left to mapping, which only a localized robot may do. A robot
+        # already lost gets no such excuse: a wrong pose that fits all but one way is still wrong.
         missed = misses > self.params.explained_m
-        one_obstacle = _one_obstacle(beams.angle, missed)
+        one_obstacle = not self._was_lost and _one_obstacle(beams.angle, missed)  # lost, nothing is excused
         if one_obstacle:  # and it stands in front of the mapped walls: the readings fall short of them
             expected = self._expected(self.particles[best : best + 1], beams)[0]
             short = beams.range[missed] < expected[missed] - self.params.explained_m
             one_obstacle = bool(short.mean() >= 0.5)
+        # ... for a while: mapping resolves a real one in a second or two, and the robot drives past
+        # it; a wrong pose that happens to look like one (a kidnap) goes on looking like it
+        if one_obstacle:
+            self.obstacle_since = t if self.obstacle_since is None else self.obstacle_since
+            one_obstacle = t - self.obstacle_since <= self.params.obstacle_excuse_s
+        elif not missed.any():
+            self.obstacle_since = None
         unexplained = 0.0 if one_obstacle else float(np.mean(missed))
         self.fit += 0.2 * (unexplained - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
