@@ -208,3 +208,37 @@ def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_cou
     assert len(pf.particles) > 800
     pf.reset_at((arena.start.x, arena.start.y, arena.start.theta), 0.3, 0.3, keep_fit=True)
     assert pf.particles.shape == (800, 3) and len(pf.weights) == 800
+
+
+def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot():
+    """Creeping up to a wall the prior map lacks, the camera's beams all fall short while the side
+    sonars fit: the filter flags an obstacle for mapping and stays localized (it used to declare
+    itself lost within a second, and a lost robot never maps)."""
+    from shelterbot.behaviours.sensing import wheel_travel
+
+    hidden = [[(2.2, 1.9), (2.23, 1.9), (2.23, 2.8), (2.2, 2.8)]]
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.0, y=2.5, theta=0.0), hidden_walls=hidden
+    )
+    hal = make_sim_hal(arena, RSS, 0)
+    pf = ParticleFilter(
+        OccupancyGrid.from_map(arena, include_hidden=False), LocalizationParams(), np.random.default_rng(0)
+    )
+    pf.reset_at((1.0, 2.5, 0.0))
+    last = hal.devices["encoders"].read()
+    flagged, lost = 0, []
+    speed = 0.1 / RSS.drive.wheel_radius
+    for tick in range(60):
+        hal.devices["drive"].set_velocity(speed, speed)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
+        last = enc
+        beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
+        flagged += pf.update(beams, hal.clock.now()).unmapped
+        lost.append(pf.is_lost(hal.clock.now()))
+    assert flagged >= 1
+    assert not any(lost[:40])  # the 4 s the excuse lasts (the mapper, not run here, takes a second)
+    assert lost[-1]  # unmapped for longer, it stops being excused
+    pose, _ = pf.estimate()
+    assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.1

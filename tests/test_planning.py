@@ -11,6 +11,7 @@ from shelterbot.behaviours.planning import (
     CSpace,
     PlannerConfig,
     construction_site,
+    deploy_stops,
     exploration_goal,
     free_cells,
     grid_optimal_length,
@@ -48,6 +49,33 @@ def test_the_footprint_check_is_of_the_square_not_a_disc():
     assert cspace.valid(0.22, 1.5, 0.0)
     assert not cspace.valid(0.22, 1.5, math.pi / 4)
     assert not cspace.valid(0.15, 1.5, 0.0)
+
+
+def test_the_hopper_behind_the_base_is_part_of_the_footprint():
+    """Backed up to 0.25 m from a wall the base alone fits, the hopper (to 0.27 m behind the centre)
+    does not; facing the wall, the hopper points away and the pose is free."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3))
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    base = CSpace(grid, SIDE, margin=0.0)
+    with_hopper = CSpace(grid, SIDE, margin=0.0, tail=(-0.27, 0.057))
+    assert base.valid(0.25, 1.5, 0.0)
+    assert not with_hopper.valid(0.25, 1.5, 0.0)
+    assert with_hopper.valid(0.25, 1.5, math.pi)
+    assert with_hopper.without_margin().tail == (-0.27, 0.057)
+
+
+def test_a_release_keeps_clear_of_the_tower_standing_at_the_site():
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3))
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE, tail=(-0.27, 0.057))
+    site, back = (1.5, 1.5), 0.235
+    first = deploy_stops(cspace, site, back, 0.4)[0]
+    assert math.hypot(first[0] - back * math.cos(first[2]) - 1.5, first[1] - back * math.sin(first[2]) - 1.5) < 1e-9
+    stops = deploy_stops(cspace, site, back, 0.4, towers=[site])
+    assert stops
+    for x, y, h in stops:
+        hopper = (x - back * math.cos(h), y - back * math.sin(h))
+        assert math.hypot(hopper[0] - 1.5, hopper[1] - 1.5) >= 0.2 - 1e-9  # the new tower beside, not on it
+        assert math.hypot(x - 1.5, y - 1.5) > cspace.outer  # turning there cannot swing the hopper into it
 
 
 @pytest.mark.skipif(not MAZES, reason="no legacy maps beside the repository")
