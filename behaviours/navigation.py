@@ -399,15 +399,12 @@ class RecoverFromCollision(Leaf):
 
     def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float]:
         """Blind backing up is what knocks over a tower just released behind the robot: back up only
-        as far as the robot's map has room for (the bare footprint, hopper and all), and turn the way
-        the map leaves free if only one is. A pose the map already finds in a wall is not trusted: then
-        the reflex as the document has it."""
+        as far as the robot's map leaves the back of the footprint (the hopper with it) clear, and
+        turn the way the map leaves free if only one is."""
         space = cspace(self.ctx).without_margin()
         x, y, th = pose
-        if not space.valid(x, y, th):
-            return back, sign
         free = 0.0
-        while free + 0.02 <= back + 1e-9 and space.valid(
+        while free + 0.02 <= back + 1e-9 and space.rear_free(
             x - (free + 0.02) * math.cos(th), y - (free + 0.02) * math.sin(th), th
         ):
             free += 0.02
@@ -579,3 +576,52 @@ class BlockAwayFromSite(Leaf):
         bx, by = block_in_world(self.ctx, pose)
         sx, sy = construction_site(cspace(self.ctx), [(s.x, s.y) for s in self.ctx.prior_map.sites])
         return Status.SUCCESS if math.hypot(bx - sx, by - sy) > self.args.radius else Status.FAILURE
+
+
+class GiveUpArgs(LeafArgs):
+    failures: int = arg(2, description="failed collections of one block before it is left alone", ge=1)
+    near: float = arg(0.25, unit="m", description="a block seen this near a failed one is the same block", gt=0)
+    forget_after: float = arg(150.0, unit="s", description="a failure counts this long (blocks get pushed)", gt=0)
+
+
+def _failed_near(ctx: RunContext, x: float, y: float, args: GiveUpArgs) -> int:
+    now = ctx.clock.now()
+    return sum(
+        1
+        for fx, fy, t in ctx.services.get("failed_blocks", [])
+        if now - t <= args.forget_after and math.hypot(fx - x, fy - y) <= args.near
+    )
+
+
+@register
+class GiveUpBlock(Leaf):
+    """Remember that collecting the block last seen failed: where it stands, and when. Succeeds."""
+
+    kind = "GiveUpBlock"
+    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        if pose is not None and self.read("block_distance") is not None:
+            bx, by = block_in_world(self.ctx, pose)
+            self.ctx.services.setdefault("failed_blocks", []).append((bx, by, self.ctx.clock.now()))
+        return Status.SUCCESS
+
+
+@register
+class BlockNotGivenUp(Leaf):
+    """Fail when collecting the block in view has already failed `failures` times (it lies where the
+    arm cannot get at it, say): better find another than try it all round. Succeed otherwise."""
+
+    kind = "BlockNotGivenUp"
+    Args = GiveUpArgs
+    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        if pose is None:
+            return Status.SUCCESS
+        bx, by = block_in_world(self.ctx, pose)
+        return Status.FAILURE if _failed_near(self.ctx, bx, by, self.args) >= self.args.failures else Status.SUCCESS

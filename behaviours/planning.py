@@ -100,6 +100,14 @@ class CSpace:
             out[maybe] = ~self.grid.occupied[i, j].any(axis=1)
         return out
 
+    def rear_free(self, x: float, y: float, theta: float) -> bool:
+        """Whether the back half of the footprint (the hopper with it) is clear: what backing up
+        can run into, whatever the front touches (a robot that just bumped something)."""
+        rear = self.outline[self.outline[:, 0] < 0]
+        c, s = math.cos(theta), math.sin(theta)
+        i, j = self.grid.to_cell(x + c * rear[:, 0] - s * rear[:, 1], y + s * rear[:, 0] + c * rear[:, 1])
+        return not bool(self.grid.occupied[i, j].any())
+
     def motion_valid(self, a: Pose, b: Pose, step: float = 0.02) -> bool:
         """Every pose along the straight motion from a to b, heading interpolated, every `step` metres."""
         n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step) + 1)

@@ -74,12 +74,14 @@ tree:
                       - condition: not deploy_due and round_elapsed_s >= collect_after_s
                       - DetectBlocks
                       - BlockAwayFromSite
+                      - BlockNotGivenUp  # failed twice already: find another
                       - selector:
                           memory: true
                           children:
                             - subtree: block collection
                             - sequence:
                                 children:
+                                  - GiveUpBlock
                                   - set: {collect_after_s: {expr: round_elapsed_s + 12}}
                                   - MoveArm: {pose: stow}
                                   - fail

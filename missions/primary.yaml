@@ -64,6 +64,7 @@ tree:
                       - condition: not deploy_due and round_elapsed_s >= collect_after_s
                       - DetectBlocks
                       - BlockAwayFromSite  # not the tower already standing at the site
+                      - BlockNotGivenUp  # failed twice already: find another
                       - selector:
                           memory: true  # a collection once started finishes, or gives up
                           children:
@@ -71,6 +72,7 @@ tree:
                             - sequence:
                                 name: give this block a rest
                                 children:
+                                  - GiveUpBlock
                                   - set: {collect_after_s: {expr: round_elapsed_s + 12}}
                                   - MoveArm: {pose: stow}
                                   - fail
