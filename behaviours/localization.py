@@ -259,23 +259,8 @@ class ParticleFilter:
         rms = float(np.sqrt(np.mean(misses**2)))
         # Lost or not is judged on the share of beams the best particle leaves unexplained: a wall
         # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
-        # Except when the misses all lie in one direction and the beams the other ways fit: that is
-        # one obstacle the map lacks (a hidden wall filling the camera's view), not a wrong pose,
-        # which misses all round. It is left to mapping, which only a localized robot may do. A robot
-        # already lost gets no such excuse: a wrong pose that fits all but one way is still wrong.
         missed = misses > self.params.explained_m
-        one_obstacle = not self._was_lost and _one_obstacle(beams.angle, missed)  # lost, nothing is excused
-        if one_obstacle:  # and it stands in front of the mapped walls: the readings fall short of them
-            expected = self._expected(self.particles[best : best + 1], beams)[0]
-            short = beams.range[missed] < expected[missed] - self.params.explained_m
-            one_obstacle = bool(short.mean() >= 0.5)
-        # ... for a while: mapping resolves a real one in a second or two, and the robot drives past
-        # it; a wrong pose that happens to look like one (a kidnap) goes on looking like it
-        if one_obstacle:
-            self.obstacle_since = t if self.obstacle_since is None else self.obstacle_since
-            one_obstacle = t - self.obstacle_since <= self.params.obstacle_excuse_s
-        elif not missed.any():
-            self.obstacle_since = None
+        one_obstacle = self._one_unmapped_obstacle(beams, missed, best, t)
         unexplained = 0.0 if one_obstacle else float(np.mean(missed))
         self.fit += 0.2 * (unexplained - self.fit)
         if rms > self.params.bad_fit_m:  # step 3: nothing fits; an obstacle the map lacks
@@ -312,6 +297,24 @@ class ParticleFilter:
                 if k:
                     self.particles[self.rng.choice(len(self.particles), k, replace=False)] = self._random_free(k)
         return UpdateResult(True, rms, one_obstacle, resampled)
+
+    def _one_unmapped_obstacle(self, beams: Beams, missed: np.ndarray, best: int, t: float) -> bool:
+        """Whether the missed beams are one obstacle the map lacks (a hidden wall filling the camera's
+        view) rather than a wrong pose, which misses all round: all in one direction, the beams the
+        other ways fitting, most of them short of the mapped walls. Such misses are left to mapping
+        (which only a localized robot may do) and not counted against the pose, for at most
+        `obstacle_excuse_s`: mapping resolves a real one quickly (under a second, traced), and a wrong pose that
+        happens to look like one (a kidnap) goes on looking like it. A robot already lost gets no
+        excuse: a wrong pose that fits all but one way is still wrong."""
+        if self._was_lost or not _one_obstacle(beams.angle, missed):
+            if not missed.any():
+                self.obstacle_since = None
+            return False
+        expected = self._expected(self.particles[best : best + 1], beams)[0]
+        if (beams.range[missed] < expected[missed] - self.params.explained_m).mean() < 0.5:
+            return False
+        self.obstacle_since = t if self.obstacle_since is None else self.obstacle_since
+        return t - self.obstacle_since <= self.params.obstacle_excuse_s
 
     # ---- estimates ---------------------------------------------------------------------------
 

@@ -559,38 +559,40 @@ class AwayArgs(LeafArgs):
     radius: float = arg(0.6, unit="m", description="blocks this near the construction site belong to a tower", gt=0)
 
 
-@register
-class BlockAwayFromSite(Leaf):
-    """Succeed when the block in view stands away from the construction site (fail when it is part of
-    a tower already built there, which must not be collected again)."""
+class _BlockInViewCheck(Leaf):
+    """Succeed when the block in view passes `keep` (where it stands in the world), fail when not;
+    without a pose there is nothing to judge by, so succeed."""
 
-    kind = "BlockAwayFromSite"
-    Args = AwayArgs
     reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
     category = "planning"
+
+    def keep(self, x: float, y: float) -> bool:
+        raise NotImplementedError
 
     def step(self) -> Status:
         pose = self.read("pose")
         if pose is None:
             return Status.SUCCESS
-        bx, by = block_in_world(self.ctx, pose)
+        return Status.SUCCESS if self.keep(*block_in_world(self.ctx, pose)) else Status.FAILURE
+
+
+@register
+class BlockAwayFromSite(_BlockInViewCheck):
+    """Succeed when the block in view stands away from the construction site (fail when it is part of
+    a tower already built there, which must not be collected again)."""
+
+    kind = "BlockAwayFromSite"
+    Args = AwayArgs
+
+    def keep(self, x: float, y: float) -> bool:
         sx, sy = construction_site(cspace(self.ctx), [(s.x, s.y) for s in self.ctx.prior_map.sites])
-        return Status.SUCCESS if math.hypot(bx - sx, by - sy) > self.args.radius else Status.FAILURE
+        return math.hypot(x - sx, y - sy) > self.args.radius
 
 
-class GiveUpArgs(LeafArgs):
+class GivenUpArgs(LeafArgs):
     failures: int = arg(2, description="failed collections of one block before it is left alone", ge=1)
     near: float = arg(0.25, unit="m", description="a block seen this near a failed one is the same block", gt=0)
     forget_after: float = arg(150.0, unit="s", description="a failure counts this long (blocks get pushed)", gt=0)
-
-
-def _failed_near(ctx: RunContext, x: float, y: float, args: GiveUpArgs) -> int:
-    now = ctx.clock.now()
-    return sum(
-        1
-        for fx, fy, t in ctx.services.get("failed_blocks", [])
-        if now - t <= args.forget_after and math.hypot(fx - x, fy - y) <= args.near
-    )
 
 
 @register
@@ -610,18 +612,19 @@ class GiveUpBlock(Leaf):
 
 
 @register
-class BlockNotGivenUp(Leaf):
-    """Fail when collecting the block in view has already failed `failures` times (it lies where the
-    arm cannot get at it, say): better find another than try it all round. Succeed otherwise."""
+class BlockNotGivenUp(_BlockInViewCheck):
+    """Fail when collecting the block in view has already failed `failures` times within
+    `forget_after` (it lies where the arm cannot get at it, say): better find another than try it
+    all round. Succeed otherwise."""
 
     kind = "BlockNotGivenUp"
-    Args = GiveUpArgs
-    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
-    category = "planning"
+    Args = GivenUpArgs
 
-    def step(self) -> Status:
-        pose = self.read("pose")
-        if pose is None:
-            return Status.SUCCESS
-        bx, by = block_in_world(self.ctx, pose)
-        return Status.FAILURE if _failed_near(self.ctx, bx, by, self.args) >= self.args.failures else Status.SUCCESS
+    def keep(self, x: float, y: float) -> bool:
+        now, a = self.ctx.clock.now(), self.args
+        failed = sum(
+            1
+            for fx, fy, t in self.ctx.services.get("failed_blocks", [])
+            if now - t <= a.forget_after and math.hypot(fx - x, fy - y) <= a.near
+        )
+        return failed < a.failures

@@ -10,6 +10,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -63,6 +64,7 @@ class CSpace:
         self.outer = float(np.hypot(edge[:, 0], edge[:, 1]).max())  # circumscribed, tail and all
         self.outline = edge  # footprint outline in the robot frame
         self._ox, self._oy = np.ascontiguousarray(edge[:, 0]), np.ascontiguousarray(edge[:, 1])
+        self._rear = edge[edge[:, 0] < 0]  # what backing up can run into
         # The grid searches' footprint: the square alone, the same every quarter turn (a tail follows
         # the base on a straight move; the final path check has it).
         self._square_x, self._square_y = np.ascontiguousarray(square[:, 0]), np.ascontiguousarray(square[:, 1])
@@ -103,7 +105,7 @@ class CSpace:
     def rear_free(self, x: float, y: float, theta: float) -> bool:
         """Whether the back half of the footprint (the hopper with it) is clear: what backing up
         can run into, whatever the front touches (a robot that just bumped something)."""
-        rear = self.outline[self.outline[:, 0] < 0]
+        rear = self._rear
         c, s = math.cos(theta), math.sin(theta)
         i, j = self.grid.to_cell(x + c * rear[:, 0] - s * rear[:, 1], y + s * rear[:, 0] + c * rear[:, 1])
         return not bool(self.grid.occupied[i, j].any())
@@ -569,7 +571,7 @@ def deploy_stops(
     drive_out: float,
     approach: float = 0.0,
     max_offset: float = 0.2,
-    towers: list[tuple[float, float]] = (),
+    towers: Sequence[tuple[float, float]] = (),
 ) -> list[Pose]:
     """Poses to stop at for a release, best first: the hopper (`hopper_back` behind the centre) over
     the site, or failing that as near it as the walls allow (up to `max_offset`: the challenge counts

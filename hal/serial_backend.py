@@ -299,9 +299,8 @@ class SerialHopper(_Device):
         t, r = self.link.report()
         h = self.profile.hopper
         flipper_us, door_us = (*r.servos_us, 0, 0, 0, 0, 0)[3:5]
-        return HopperState(
-            t, h.flipper_at(flipper_us), h.door_open_at(door_us), ()
-        )  # the board cannot count the blocks in the columns
+        # the board cannot count the blocks in the columns
+        return HopperState(t, h.flipper_at(flipper_us), h.door_open_at(door_us), ())
 
 
 @dataclass

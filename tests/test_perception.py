@@ -213,7 +213,7 @@ def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_cou
 def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot():
     """Creeping up to a wall the prior map lacks, the camera's beams all fall short while the side
     sonars fit: the filter flags an obstacle for mapping and stays localized (it used to declare
-    itself lost within a second, and a lost robot never maps)."""
+    itself lost about a second in, and a lost robot never maps)."""
     from shelterbot.behaviours.sensing import wheel_travel
 
     hidden = [[(2.2, 1.9), (2.23, 1.9), (2.23, 2.8), (2.2, 2.8)]]
