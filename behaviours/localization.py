@@ -159,6 +159,25 @@ class ParticleFilter:
             self.fit = 0.0
             self._was_lost = False
 
+    def respread(self, spread_xy: float, spread_theta: float, keep: float = 0.5) -> None:
+        """After a bump: `keep` of the particles drawn from the cloud as it is (a bump rarely moves the
+        robot off its estimate, and a cloud spread afresh can settle on a wrong pose that fits as
+        well, 0.2 m along a corridor: traced), the rest spread round the estimate (the wheels may
+        have slipped). How badly the readings fit is kept: this is not new knowledge."""
+        pose, _ = self.estimate()
+        n = self.params.particles
+        k = round(keep * n)
+        kept = self.particles[self.rng.choice(len(self.weights), k, p=self.weights)] if k else np.zeros((0, 3))
+        fresh = np.column_stack(
+            [
+                pose[0] + self.rng.normal(0, spread_xy, n - k),
+                pose[1] + self.rng.normal(0, spread_xy, n - k),
+                _wrap(pose[2] + self.rng.normal(0, spread_theta, n - k)),
+            ]
+        )
+        self.particles = np.vstack([kept, fresh])
+        self._uniform_weights()
+
     def reset_uniform(self) -> None:
         """The collision state's reset: particles spread over the free space the robot fits in.
 

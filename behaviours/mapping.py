@@ -91,11 +91,20 @@ class RobotMap:
         self.grid = self.prior
 
     def is_new(self, a, b) -> bool:
-        if math.hypot(b[0] - a[0], b[1] - a[1]) < self.min_length_m:
+        """Whether a stretch of the segment at least `min_length_m` long lies farther than
+        `min_distance_m` from every known wall. Not the whole of it: a hidden wall across a
+        corridor meets the mapped walls at its ends, and is new all the same."""
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length < self.min_length_m:
             return False
-        t = np.linspace(0, 1, max(3, int(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.03)))
-        xs, ys = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
-        return bool(np.all(self.grid.clearance(xs, ys) > self.min_distance_m))
+        n = max(3, int(length / 0.03))
+        t = np.linspace(0, 1, n)
+        far = self.grid.clearance(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])) > self.min_distance_m
+        longest = run = 0
+        for f in far:
+            run = run + 1 if f else 0
+            longest = max(longest, run)
+        return (longest - 1) * length / (n - 1) >= self.min_length_m
 
     def walls_grid(self) -> OccupancyGrid:
         """The prior map and the mapped walls, without what the robot itself put down (towers)."""

@@ -202,13 +202,14 @@ class Localize(Leaf):
 class ResetArgs(LeafArgs):
     around_estimate: bool = arg(False, description="spread around the current estimate instead of the whole map")
     spread: float = arg(0.3, unit="m", description="with around_estimate: the spread of the particles", gt=0)
+    keep: float = arg(0.5, description="with around_estimate: the share of particles kept where they are", ge=0, le=1)
 
 
 @register
 class ResetLocalization(Leaf):
     """The collision state's reset: by default the document's, particles spread uniformly over the
-    free space of the map; with around_estimate, spread around the current estimate (a bump rarely
-    means the robot is lost, and this keeps it localized). Succeeds."""
+    free space of the map; with around_estimate, part of them spread around the current estimate and
+    the rest kept (a bump rarely means the robot is lost, and this keeps it localized). Succeeds."""
 
     kind = "ResetLocalization"
     Args = ResetArgs
@@ -219,18 +220,20 @@ class ResetLocalization(Leaf):
         pf = self.ctx.services.get("filter")
         if pf is not None:
             if self.args.around_estimate:
-                pose, _ = pf.estimate()
-                pf.reset_at(tuple(pose), self.args.spread, self.args.spread, keep_fit=True)
+                pf.respread(self.args.spread, self.args.spread, self.args.keep)
             else:
                 pf.reset_uniform()
         return Status.SUCCESS
 
 
 class MapArgs(LeafArgs):
-    intervals: int = arg(24, description="points along the depth row to fit lines to", ge=4, le=160)
+    intervals: int = arg(64, description="points along the depth row to fit lines to", ge=4, le=160)
     tolerance: float = arg(0.04, unit="m", description="how far a point may lie off the current line", gt=0)
     min_distance: float = arg(0.15, unit="m", description="new walls must be this far from known ones", gt=0)
     max_range: float = arg(2.5, unit="m", description="depth readings farther than this are not mapped", gt=0)
+    max_spread: float = arg(
+        0.03, unit="m", description="map only while the filter's position spread is below this", gt=0
+    )
 
 
 @register
@@ -240,13 +243,13 @@ class MapUnknownObstacles(Leaf):
 
     kind = "MapUnknownObstacles"
     Args = MapArgs
-    reads = {"unmapped_obstacle": "bool", "pose": "pose"}
+    reads = {"unmapped_obstacle": "bool", "pose": "pose", "pose_cov": "list"}
     writes = {"mapped_walls": "int"}
     capabilities = frozenset({"camera", "depth"})
     category = "perception"
 
     def step(self) -> Status:
-        if not self.read("unmapped_obstacle"):
+        if not self.read("unmapped_obstacle") or not self._settled():
             return Status.FAILURE
         frame = self.ctx.services.get("last_frame") or self.ctx.read("camera")
         pose = self.read("pose")
@@ -272,3 +275,10 @@ class MapUnknownObstacles(Leaf):
         added = rmap.add_points(pts, self.args.tolerance, keep_clear=(x, y, robot_profile(self.ctx).footprint_side / 2))
         self.write("mapped_walls", len(rmap.segments))
         return Status.SUCCESS if added else Status.FAILURE
+
+    def _settled(self) -> bool:
+        """A wall mapped from a wrong pose is there for good and then "explains" that pose: map only
+        from a tight cloud (after a bump the filter is re-spread; a spread of 2-4 cm already has a
+        tenth of its errors above 0.2 m: measured over a round)."""
+        cov = self.read("pose_cov")
+        return cov is None or math.sqrt(max(0.0, cov[0][0] + cov[1][1])) <= self.args.max_spread

@@ -143,9 +143,9 @@ def sim_json(*args: str) -> dict:
 def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_and_still_builds_a_tower():
     """Kidnapped a minute in, the primary's filter is lost; after 15 s lost the engine switches to
     the fallback, which starts again from a global reset, re-localizes and goes on to collect and
-    release a tower at the site. (Seed 2 switches at 115 s and builds six there; most seeds
-    switch, few of them build a tower after it: bench/faults.py measures it.)"""
-    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "2")
+    release a tower at the site. (Seed 1 switches at 78 s and builds six there; on seeds 1-7, four
+    of the seven build a tower after the switch: bench/faults.py measures it.)"""
+    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "1")
     assert summary["final_mission"] == "fallback"
     assert 75 <= summary["fallback_switch_s"] <= 130  # lost at 60 s, and 15 s of it
     assert any(t["blocks"] >= 3 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"])

@@ -175,6 +175,20 @@ def test_mapping_adds_a_hidden_wall_and_nothing_along_known_walls():
     assert rmap.add_points(pts) == []
 
 
+def test_mapping_adds_a_hidden_wall_that_meets_the_known_walls():
+    """A hidden wall across a corridor touches the mapped walls at both ends: it is new all the same."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=0.6), start=Pose(x=0.5, y=0.3))
+    rmap = RobotMap(OccupancyGrid.from_map(arena, include_hidden=False))
+    rng = np.random.default_rng(0)
+    across = np.array([[2.0, y] for y in np.linspace(0.0, 0.6, 20)]) + rng.normal(0, 0.004, (20, 2))
+    added = rmap.add_points(across)
+    assert len(added) == 1
+    assert rmap.grid.clearance(2.0, 0.3) == 0
+    # a wall seen along a known one (within min_distance everywhere) is the known one
+    along = np.array([[x, 0.05] for x in np.linspace(0.5, 1.5, 20)]) + rng.normal(0, 0.004, (20, 2))
+    assert rmap.add_points(along) == []
+
+
 def test_a_mission_localizes_and_detects_blocks_in_the_simulator(tmp_path):
     from shelterbot.engine.loader import load_mission
     from shelterbot.engine.runner import Engine
@@ -242,3 +256,33 @@ def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot
     assert lost[-1]  # unmapped for longer, it stops being excused
     pose, _ = pf.estimate()
     assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.1
+
+
+def test_a_bump_respread_keeps_a_localized_robot_where_it_was():
+    """After a bump the collision state re-spreads the filter round its estimate. A cloud spread afresh
+    could settle on a wrong pose that fits as well (0.2 m along a corridor, traced in a round); with
+    half of it kept where it was, the estimate stays put while the robot drives on."""
+    from shelterbot.behaviours.sensing import wheel_travel
+
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=0.7), start=Pose(x=1.0, y=0.35, theta=0.0)
+    )  # a corridor: along it only the far end tells where the robot is
+    hal = make_sim_hal(arena, RSS, 0)
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    pf = ParticleFilter(grid, LocalizationParams(), np.random.default_rng(1))
+    pf.reset_at((1.0, 0.35, 0.0), 0.01, 0.01)
+    pf.respread(0.2, 0.2, keep=0.5)
+    last = hal.devices["encoders"].read()
+    speed = 0.15 / RSS.drive.wheel_radius
+    errors = []
+    for tick in range(40):
+        hal.devices["drive"].set_velocity(speed, speed)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
+        last = enc
+        pf.update(observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS), hal.clock.now())
+        pose, _ = pf.estimate()
+        errors.append(math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]))
+        assert not pf.is_lost(hal.clock.now())
+    assert max(errors) < 0.05
