@@ -142,22 +142,13 @@ class ParticleFilter:
 
     # ---- initialisation ----------------------------------------------------------------------
 
-    def reset_at(
-        self, pose: tuple[float, float, float], spread_xy: float = 0.05, spread_theta: float = 0.05, keep_fit=False
-    ):
-        """Particles round `pose`. keep_fit: a re-spread round the estimate (after a bump) is not new
-        knowledge of where the robot is, so how badly the readings fit is kept."""
-        n = self.params.particles
-        if len(self.particles) != n:  # after a global reset the filter may hold more
-            self.particles = np.zeros((n, 3))
-        self.particles[:, 0] = pose[0] + self.rng.normal(0, spread_xy, n)
-        self.particles[:, 1] = pose[1] + self.rng.normal(0, spread_xy, n)
-        self.particles[:, 2] = _wrap(pose[2] + self.rng.normal(0, spread_theta, n))
+    def reset_at(self, pose: tuple[float, float, float], spread_xy: float = 0.05, spread_theta: float = 0.05):
+        """Particles round `pose`: a new start, so how badly the readings fit is forgotten."""
+        self.particles = self._round(pose, spread_xy, spread_theta, self.params.particles)
         self._uniform_weights()
-        if not keep_fit:
-            self.bad_since = self.obstacle_since = None
-            self.fit = 0.0
-            self._was_lost = False
+        self.bad_since = self.obstacle_since = None
+        self.fit = 0.0
+        self._was_lost = False
 
     def respread(self, spread_xy: float, spread_theta: float, keep: float = 0.5) -> None:
         """After a bump: `keep` of the particles drawn from the cloud as it is (a bump rarely moves the
@@ -168,15 +159,18 @@ class ParticleFilter:
         n = self.params.particles
         k = round(keep * n)
         kept = self.particles[self.rng.choice(len(self.weights), k, p=self.weights)] if k else np.zeros((0, 3))
-        fresh = np.column_stack(
+        self.particles = np.vstack([kept, self._round(pose, spread_xy, spread_theta, n - k)])
+        self._uniform_weights()
+
+    def _round(self, pose, spread_xy: float, spread_theta: float, n: int) -> np.ndarray:
+        """n particles drawn round a pose."""
+        return np.column_stack(
             [
-                pose[0] + self.rng.normal(0, spread_xy, n - k),
-                pose[1] + self.rng.normal(0, spread_xy, n - k),
-                _wrap(pose[2] + self.rng.normal(0, spread_theta, n - k)),
+                pose[0] + self.rng.normal(0, spread_xy, n),
+                pose[1] + self.rng.normal(0, spread_xy, n),
+                _wrap(pose[2] + self.rng.normal(0, spread_theta, n)),
             ]
         )
-        self.particles = np.vstack([kept, fresh])
-        self._uniform_weights()
 
     def reset_uniform(self) -> None:
         """The collision state's reset: particles spread over the free space the robot fits in.
@@ -322,8 +316,9 @@ class ParticleFilter:
         view) rather than a wrong pose, which misses all round: all in one direction, the beams the
         other ways fitting, most of them short of the mapped walls. Such misses are left to mapping
         (which only a localized robot may do) and not counted against the pose, for at most
-        `obstacle_excuse_s`: mapping resolves a real one quickly (under a second, traced), and a wrong pose that
-        happens to look like one (a kidnap) goes on looking like it. A robot already lost gets no
+        `obstacle_excuse_s`: mapping resolves a real one quickly (under a second in the round
+        traced; a far wall at a slant took longer), and a wrong pose that happens to look like one
+        (a kidnap) goes on looking like it. A robot already lost gets no
         excuse: a wrong pose that fits all but one way is still wrong."""
         if self._was_lost or not _one_obstacle(beams.angle, missed):
             if not missed.any():

@@ -278,7 +278,7 @@ class MapUnknownObstacles(Leaf):
 
     def _settled(self) -> bool:
         """A wall mapped from a wrong pose is there for good and then "explains" that pose: map only
-        from a tight cloud (after a bump the filter is re-spread; a spread of 2-4 cm already has a
-        tenth of its errors above 0.2 m: measured over a round)."""
+        from a tight cloud (after a bump the filter is re-spread; over one round with the old
+        re-spread, a spread of 2-4 cm had a tenth of its errors above 0.2 m)."""
         cov = self.read("pose_cov")
-        return cov is None or math.sqrt(max(0.0, cov[0][0] + cov[1][1])) <= self.args.max_spread
+        return cov is None or math.sqrt(cov[0][0] + cov[1][1]) <= self.args.max_spread

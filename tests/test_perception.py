@@ -220,16 +220,30 @@ def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_cou
     pf = ParticleFilter(grid, LocalizationParams(particles=800), np.random.default_rng(0))
     pf.reset_uniform()
     assert len(pf.particles) > 800
-    pf.reset_at((arena.start.x, arena.start.y, arena.start.theta), 0.3, 0.3, keep_fit=True)
+    pf.respread(0.3, 0.3)
     assert pf.particles.shape == (800, 3) and len(pf.weights) == 800
+
+
+def _drive_straight(hal, pf, speed_m_s: float, ticks: int):
+    """Drive the simulated robot straight at 10 Hz, the filter following: each tick's update result."""
+    from shelterbot.behaviours.sensing import wheel_travel
+
+    last = hal.devices["encoders"].read()
+    wheel = speed_m_s / RSS.drive.wheel_radius
+    for tick in range(ticks):
+        hal.devices["drive"].set_velocity(wheel, wheel)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
+        last = enc
+        beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
+        yield pf.update(beams, hal.clock.now())
 
 
 def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot():
     """Creeping up to a wall the prior map lacks, the camera's beams all fall short while the side
     sonars fit: the filter flags an obstacle for mapping and stays localized (it used to declare
     itself lost about a second in, and a lost robot never maps)."""
-    from shelterbot.behaviours.sensing import wheel_travel
-
     hidden = [[(2.2, 1.9), (2.23, 1.9), (2.23, 2.8), (2.2, 2.8)]]
     arena = ArenaMap(
         bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.0, y=2.5, theta=0.0), hidden_walls=hidden
@@ -239,17 +253,9 @@ def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot
         OccupancyGrid.from_map(arena, include_hidden=False), LocalizationParams(), np.random.default_rng(0)
     )
     pf.reset_at((1.0, 2.5, 0.0))
-    last = hal.devices["encoders"].read()
     flagged, lost = 0, []
-    speed = 0.1 / RSS.drive.wheel_radius
-    for tick in range(60):
-        hal.devices["drive"].set_velocity(speed, speed)
-        hal.clock.sleep_until((tick + 1) * 0.1)
-        enc = hal.devices["encoders"].read()
-        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
-        last = enc
-        beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
-        flagged += pf.update(beams, hal.clock.now()).unmapped
+    for result in _drive_straight(hal, pf, 0.1, ticks=60):
+        flagged += result.unmapped
         lost.append(pf.is_lost(hal.clock.now()))
     assert flagged >= 1
     assert not any(lost[:40])  # the 4 s the excuse lasts (the mapper, not run here, takes a second)
@@ -262,8 +268,6 @@ def test_a_bump_respread_keeps_a_localized_robot_where_it_was():
     """After a bump the collision state re-spreads the filter round its estimate. A cloud spread afresh
     could settle on a wrong pose that fits as well (0.2 m along a corridor, traced in a round); with
     half of it kept where it was, the estimate stays put while the robot drives on."""
-    from shelterbot.behaviours.sensing import wheel_travel
-
     arena = ArenaMap(
         bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=0.7), start=Pose(x=1.0, y=0.35, theta=0.0)
     )  # a corridor: along it only the far end tells where the robot is
@@ -272,16 +276,8 @@ def test_a_bump_respread_keeps_a_localized_robot_where_it_was():
     pf = ParticleFilter(grid, LocalizationParams(), np.random.default_rng(1))
     pf.reset_at((1.0, 0.35, 0.0), 0.01, 0.01)
     pf.respread(0.2, 0.2, keep=0.5)
-    last = hal.devices["encoders"].read()
-    speed = 0.15 / RSS.drive.wheel_radius
     errors = []
-    for tick in range(40):
-        hal.devices["drive"].set_velocity(speed, speed)
-        hal.clock.sleep_until((tick + 1) * 0.1)
-        enc = hal.devices["encoders"].read()
-        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
-        last = enc
-        pf.update(observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS), hal.clock.now())
+    for _ in _drive_straight(hal, pf, 0.15, ticks=40):
         pose, _ = pf.estimate()
         errors.append(math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]))
         assert not pf.is_lost(hal.clock.now())
