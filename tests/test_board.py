@@ -217,16 +217,18 @@ def test_the_primary_mission_drives_the_emulated_board_over_a_pty_for_30_seconds
     commands = [m for _, m in data.topic("/hal/drive/command") if m["command"] in ("set_pwm", "set_velocity")]
     assert len(commands) > 100 and any(any(abs(v) > 0 for v in m["args"]) for m in commands)
     # the board did what the mission asked: the emulator's true motion and the odometry from the
-    # encoder ticks it sent back agree, and both show the robot went somewhere
+    # encoder ticks it sent back agree, and both show the robot went somewhere. The path, not the
+    # displacement: in 30 s the robot drives 3-4 m, and it may end near where it started (0.16 m
+    # from it in one CI run)
     board.wait_for("stop: every actuator stopped", timeout=10)
     truths = board.truths()
     (_, x0, y0, th0), (_, x1, y1, _) = truths[0], truths[-1]
-    travelled = math.hypot(x1 - x0, y1 - y0)
-    assert travelled > 0.2
+    travelled = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(truths))
+    assert travelled > 1.0
     ox, oy, _ = _odometry(data.topic("/hal/encoders"), load_profile("rss2015"))
     c, s = math.cos(th0), math.sin(th0)
     odo_world = (x0 + c * ox - s * oy, y0 + s * ox + c * oy)
-    assert math.hypot(odo_world[0] - x1, odo_world[1] - y1) < 0.25 * travelled + 0.1
+    assert math.hypot(odo_world[0] - x1, odo_world[1] - y1) < 0.05 * travelled + 0.1  # 5-7 cm over 3-4 m
     # and every actuator was stopped at the end
     assert board.lines.index(board.wait_for("stop: every actuator stopped")) > 0
 
