@@ -4,7 +4,14 @@ A loose block is an obstacle the prior map does not have. The camera sees blocks
 bumper touches them, so the planner can route round the ones the robot is not collecting (with a
 full hopper on the way to the site, or ones that defeated a pick-up) instead of bumping into them
 in a narrow passage. Blocks come and go (collected, pushed), so an entry the camera should see
-again but does not is forgotten after a few misses."""
+again but does not is forgotten after a few misses.
+
+What a front bumper met is remembered too, as a contact: a block too near the camera to see, or
+the end of a wall the map lacks, which the robot's corner met beside a path that skimmed it (the
+camera, ahead of the front face, did not see it; replanning without it drove into it again:
+traced). The camera cannot tell that a contact is gone (a wall's end is not a block), so a contact
+is forgotten only after CONTACT_MEMORY_S, and it is soft: the planner routes round it when it can
+and through it when it cannot."""
 
 from __future__ import annotations
 
@@ -14,6 +21,9 @@ from dataclasses import dataclass, field
 SAME_BLOCK_M = 0.1  # detections this close are one block
 MISSES_TO_FORGET = 3
 BLOCK_HALF_M = 0.03  # a 5 cm block, as an obstacle, and a little
+CONTACT = "contact"  # the colour of what a bumper met
+CONTACT_MEMORY_S = 60.0
+CONTACT_HALF_M = 0.06  # where along the pressed half of the bumper it was is unknown
 
 
 @dataclass
@@ -59,6 +69,10 @@ class BlockMemory:
         cx, cy, ct = camera_pose
         keep = []
         for k, b in enumerate(self.blocks):
+            if b.colour == CONTACT:
+                if now - b.last_seen <= CONTACT_MEMORY_S:
+                    keep.append(b)
+                continue
             if k not in matched:
                 dist = math.hypot(b.x - cx, b.y - cy)
                 bearing = math.remainder(math.atan2(b.y - cy, b.x - cx) - ct, 2 * math.pi)
@@ -77,9 +91,9 @@ class BlockMemory:
     ) -> list[list[tuple[float, float]]]:
         """The remembered blocks as small square obstacles, for planning (but not those within
         `clear` of `away_from`)."""
-        r = BLOCK_HALF_M
-        return [
-            [(b.x - r, b.y - r), (b.x + r, b.y - r), (b.x + r, b.y + r), (b.x - r, b.y + r)]
-            for b in self.blocks
-            if away_from is None or math.hypot(b.x - away_from[0], b.y - away_from[1]) > clear
-        ]
+        squares = []
+        for b in self.blocks:
+            if away_from is None or math.hypot(b.x - away_from[0], b.y - away_from[1]) > clear:
+                r = CONTACT_HALF_M if b.colour == CONTACT else BLOCK_HALF_M
+                squares.append([(b.x - r, b.y - r), (b.x + r, b.y - r), (b.x + r, b.y + r), (b.x - r, b.y + r)])
+        return squares

@@ -86,9 +86,10 @@ class RobotMap:
     segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
     extra: list[list[tuple[float, float]]] = field(default_factory=list)
     grid: OccupancyGrid = field(init=False)
+    walls: OccupancyGrid = field(init=False)
 
     def __post_init__(self) -> None:
-        self.grid = self.prior
+        self.grid = self.walls = self.prior
 
     def is_new(self, a, b) -> bool:
         """Whether a stretch of the segment at least `min_length_m` long lies farther than
@@ -107,10 +108,11 @@ class RobotMap:
         return (longest - 1) * length / (n - 1) >= self.min_length_m
 
     def walls_grid(self) -> OccupancyGrid:
-        """The prior map and the mapped walls, without what the robot itself put down (towers)."""
-        if not self.extra:
-            return self.grid
-        return self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments])
+        """The prior map and the mapped walls, without what the robot itself put down (towers): what
+        the sensors see. No sonar or depth row sees a tower (the sonars are above it, the depth rows
+        look above the horizon), so a filter that expects one reads the ranges past it as a wrong
+        pose (0.26 m off beside a tower, then the robot knocked it over: traced)."""
+        return self.walls
 
     def add_obstacle(self, polygon: list[tuple[float, float]]) -> None:
         """Something the robot itself put in the world (a tower it built): plan round it from now on."""
@@ -118,7 +120,9 @@ class RobotMap:
         self._rebuild()
 
     def _rebuild(self) -> None:
-        self.grid = self.prior.with_polygons([segment_polygon(a, b) for a, b in self.segments] + self.extra)
+        walls = [segment_polygon(a, b) for a, b in self.segments]
+        self.walls = self.prior.with_polygons(walls) if walls else self.prior
+        self.grid = self.prior.with_polygons(walls + self.extra) if self.extra else self.walls
 
     def add_points(self, points: np.ndarray, tolerance: float = 0.04, keep_clear=None) -> list:
         """Fit segments to world points seen along a depth row; add the new ones. Returns them.

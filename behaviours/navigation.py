@@ -7,6 +7,7 @@ import math
 from typing import Literal
 
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
+from .block_memory import CONTACT
 from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
 from .perception import block_memory, robot_map, robot_profile
 from .planning import (
@@ -356,17 +357,19 @@ class DetectCollision(Leaf):
         return Status.SUCCESS if hit else Status.FAILURE
 
     def _remember_contact(self, bump) -> None:
-        """What the bumper touched is most often a loose block under the camera's view (too near to
-        see): remember it where the bumper is, so that replanning goes round it, not into it again."""
+        """What the bumper touched (a loose block too near to see, or a wall's end the camera missed):
+        remember it as a contact at the middle of the pressed half, so that replanning goes round it,
+        not into it again."""
         pose = self.ctx.blackboard.values.get("pose")
         if pose is None:
             return
-        ahead = robot_profile(self.ctx).footprint_side / 2 + 0.03
-        side = 0.0 if bump.front_left and bump.front_right else (0.1 if bump.front_left else -0.1)
+        half = robot_profile(self.ctx).footprint_side / 2
+        ahead = half + 0.03
+        side = 0.0 if bump.front_left and bump.front_right else (half / 2 if bump.front_left else -half / 2)
         x, y, th = pose
         cx = x + ahead * math.cos(th) - side * math.sin(th)
         cy = y + ahead * math.sin(th) + side * math.cos(th)
-        block_memory(self.ctx).observe((x, y, th), [(cx, cy, "unknown")], self.ctx.clock.now(), 0.0)
+        block_memory(self.ctx).observe((x, y, th), [(cx, cy, CONTACT)], self.ctx.clock.now(), 0.0)
 
 
 class RecoverArgs(LeafArgs):

@@ -145,7 +145,7 @@ class Localize(Leaf):
                 estimate=a.estimate,
                 inject=a.inject,
             )
-            pf = ParticleFilter(robot_map(ctx).grid, params, ctx.rng)
+            pf = ParticleFilter(robot_map(ctx).walls_grid(), params, ctx.rng)
             start = ctx.prior_map.start
             if a.start == "known":
                 pf.reset_at((start.x, start.y, start.theta))
@@ -153,7 +153,7 @@ class Localize(Leaf):
                 pf.reset_uniform()
             ctx.services["filter"] = pf
             ctx.services["lost_since"] = None
-        pf.grid = robot_map(ctx).grid  # the map may have grown
+        pf.grid = robot_map(ctx).walls_grid()  # the map may have grown (but not by towers: no sensor sees one)
         return pf
 
     def step(self) -> Status:

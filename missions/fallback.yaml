@@ -16,6 +16,7 @@ blackboard:
   lost: {type: bool, default: false}
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
+  mapped_walls: {type: int, default: 0}
   wall_state: {type: str}
   collect_after_s: {type: float, default: 0.0, description: "after a failed collection, follow walls until then"}
 
@@ -26,14 +27,22 @@ tree:
     selected: [tasks]
     children:
       - sequence:
-          name: localization
+          name: localization and mapping
           children:
             - selector:
                 children:
                   - condition: not lost
                   - ResetLocalization  # arrived here lost: start again from anywhere on the map
             - repeat:
-                child: {Localize: {particles: 800}}
+                child:
+                  sequence:
+                    memory: false
+                    children:
+                      - Localize: {particles: 800}
+                      - selector:  # the planner's trips to a block and to the site need the hidden walls
+                          children:
+                            - guard: {condition: not lost, child: MapUnknownObstacles}  # never from a wrong pose
+                            - succeed
       - repeat:
           name: tasks
           child:

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from shelterbot.behaviours.block_memory import CONTACT, CONTACT_MEMORY_S, BlockMemory
 from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
 from shelterbot.behaviours.planning import CSpace, PlannerConfig, plan
 from shelterbot.engine.loader import load_mission
@@ -164,3 +165,21 @@ tree:
     assert np.mean(np.abs(aligned - 0.2) < 0.05) > 0.8
     xs, ys = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
     assert xs.min() < 0.5 and xs.max() > 2.5 and ys.min() < 0.5 and ys.max() > 1.5  # all the way round
+
+
+def _width(square) -> float:
+    return max(x for x, _ in square) - min(x for x, _ in square)
+
+
+def test_what_the_bumper_met_is_kept_while_the_camera_sees_no_block_there_and_a_block_is_not():
+    """A wall's end the robot's corner met is no block, so the camera looking at the spot and seeing
+    none must not wipe it (replanning without it drove into it again: traced); a block the camera
+    should see again but does not is gone after a few looks. The contact expires in its own time."""
+    memory = BlockMemory()
+    memory.observe((0.0, 0.0, 0.0), [(0.8, 0.0, CONTACT), (0.8, 0.5, "red")], 0.0, 0.0)
+    for k in range(10):  # the camera faces both from 0.8-0.95 m and sees neither
+        memory.observe((0.0, 0.0, 0.3), [], 1.0 + 0.1 * k, 0.5)
+    assert [b.colour for b in memory.blocks] == [CONTACT]
+    assert _width(memory.obstacles()[0]) > 0.1  # where along the bumper it was is unknown
+    memory.observe((0.0, 0.0, 0.3), [], CONTACT_MEMORY_S + 1.0, 0.5)
+    assert memory.blocks == []

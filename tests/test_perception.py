@@ -282,3 +282,28 @@ def test_a_bump_respread_keeps_a_localized_robot_where_it_was():
         errors.append(math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]))
         assert not pf.is_lost(hal.clock.now())
     assert max(errors) < 0.05
+
+
+@pytest.mark.parametrize("filter_map", ["walls", "with the tower"])
+def test_a_tower_the_robot_released_does_not_pull_the_filter_off(filter_map):
+    """No sonar or depth row sees a tower (the sonars are above it, the depth rows look above the
+    horizon), so the planner keeps clear of it but the filter must not expect it: driving past one
+    with it in the filter's map, the estimate goes off (a robot 0.26 m off then knocked its tower
+    over, traced)."""
+    arena = room()
+    hal = make_sim_hal(arena, RSS, 0)
+    rmap = RobotMap(OccupancyGrid.from_map(arena, include_hidden=False))
+    rmap.add_obstacle([(1.95, 1.35), (2.13, 1.35), (2.13, 1.53), (1.95, 1.53)])  # ahead of the robot
+    assert not rmap.walls_grid().occupied.sum() == rmap.grid.occupied.sum()
+    grid = rmap.walls_grid() if filter_map == "walls" else rmap.grid
+    pf = ParticleFilter(grid, LocalizationParams(), np.random.default_rng(0))
+    pf.reset_at((1.0, 1.5, 0.0), 0.01, 0.01)
+    pf.respread(0.2, 0.2)  # a bump on the way
+    errors = []
+    for _ in _drive_straight(hal, pf, 0.15, ticks=40):
+        pose, _ = pf.estimate()
+        errors.append(math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]))
+    if filter_map == "walls":
+        assert max(errors) < 0.05
+    else:
+        assert max(errors) > 0.05  # the failure the walls-only map avoids

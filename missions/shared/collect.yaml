@@ -57,8 +57,15 @@ subtrees:
                                 - FollowPath: {max_speed: 0.25}
                                 - TurnToGoal
                     - sequence:
+                        name: recover
                         children:
-                          - subtree: collision state
+                          - selector:
+                              children:
+                                - sequence:  # after a bump: back up, turn, re-localize
+                                    children:
+                                      - condition: collision
+                                      - subtree: collision state
+                                - RecoverFromCollision: {back_up: 0.0}  # blocked, or no plan: turn only (a re-spread cloud maps nothing)
                           - fail
           - DeployTower: {distance: 0.35}
           - log: "tower {towers_built} released"
