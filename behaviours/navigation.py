@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numpy as np
+
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from .block_memory import CONTACT
 from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
@@ -473,6 +475,9 @@ class FollowWall(Leaf):
             (r for n, r in zip(son.names, son.ranges, strict=True) if n.startswith("front") and r == r),
             default=math.nan,
         )
+        known = self.map_ahead()
+        if known is not None and known < ahead:  # nearer than the sonar (a lost reading stays lost)
+            ahead = known
         readings = Readings(son[self.names[0]], son[self.names[1]], ahead, self.map_left())
         forward, turn = self.follower.command(readings, now - self.last_t)
         self.last_t = now
@@ -486,12 +491,17 @@ class FollowWall(Leaf):
     def map_left(self) -> float | None:
         return None
 
+    def map_ahead(self) -> float | None:
+        return None
+
 
 @register
 class FollowWallMapped(FollowWall):
     """The document's map-informed wall following: as FollowWall, with the distance error a blend of
     the left sonars' and the map's distance from the left side at the localized pose (smoother, and
-    robust to a lost sonar reading). Runs until halted."""
+    robust to a lost sonar reading), and what the robot's map has ahead counted as a wall ahead: the
+    towers it built are there, and no sonar sees a tower (a localized robot following a wall drove
+    into its own: traced). Runs until halted."""
 
     kind = "FollowWallMapped"
     reads = {"pose": "pose"}
@@ -505,6 +515,17 @@ class FollowWallMapped(FollowWall):
         half = robot_profile(self.ctx).footprint_side / 2
         grid = robot_map(self.ctx).grid
         return float(grid.clearance(x - half * math.sin(th), y + half * math.cos(th)))
+
+    def map_ahead(self) -> float | None:
+        """The map's range ahead of the front face: the nearest of rays along it, corner to corner."""
+        pose = self.read("pose")
+        if pose is None:
+            return None
+        x, y, th = pose
+        half = robot_profile(self.ctx).footprint_side / 2
+        c, s = math.cos(th), math.sin(th)
+        side = np.linspace(-half, half, 9)  # 5 cm apart: a tower is 10 cm wide
+        return float(robot_map(self.ctx).grid.cast(x + half * c - side * s, y + half * s + side * c, th, 2.0).min())
 
 
 def block_in_world(ctx: RunContext, pose) -> tuple[float, float]:

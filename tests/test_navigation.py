@@ -183,3 +183,48 @@ def test_what_the_bumper_met_is_kept_while_the_camera_sees_no_block_there_and_a_
     assert _width(memory.obstacles()[0]) > 0.1  # where along the bumper it was is unknown
     memory.observe((0.0, 0.0, 0.3), [], CONTACT_MEMORY_S + 1.0, 0.5)
     assert memory.blocks == []
+
+
+@pytest.mark.parametrize("variant", list(WALL_MISSIONS))
+def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_path, variant):
+    """No sonar sees a tower, so a tower standing by a wall is in the reflexive follower's way; the
+    map-informed one has it in the robot's map (DeployTower puts it there) and treats it as a wall
+    ahead (a localized robot following a wall drove into its own: traced)."""
+    from shelterbot.behaviours.perception import robot_map
+
+    mission = tmp_path / "wall.yaml"
+    mission.write_text(
+        """
+mission: wall
+round: {duration_s: 60}
+blackboard:
+  wall_state: {type: str}
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+tree:
+"""
+        + WALL_MISSIONS[variant]
+    )
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
+    tower = (1.5, 0.3)  # by the bottom wall, where the robot follows it at 20 cm
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 0)
+    nearest = []
+
+    def watch(engine):
+        if not nearest:  # as DeployTower puts it in the map: the tower's half-width, and a little
+            x, y, r = *tower, 0.09
+            robot_map(engine.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
+        x, y, th = hal.world.pose
+        dx, dy = tower[0] - x, tower[1] - y  # the tower in the robot's frame
+        along, across = dx * math.cos(th) + dy * math.sin(th), -dx * math.sin(th) + dy * math.cos(th)
+        nearest.append(max(abs(along), abs(across)) - 0.189)  # <= 0.05: the base is over the tower
+
+    Engine(loaded, hal, None, prior_map=arena.prior(), on_tick=watch).run()
+    if variant == "map-informed":
+        assert min(nearest) > 0.05  # passed it, clear of its 10 cm width
+    else:
+        assert min(nearest) < 0.05  # what the map-informed follower avoids
