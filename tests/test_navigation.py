@@ -125,25 +125,34 @@ WALL_MISSIONS = {
 }
 
 
-@pytest.mark.parametrize("variant", list(WALL_MISSIONS))
-def test_wall_following_goes_round_a_room_at_20_cm(tmp_path, variant):
+WALL_ROOM = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
+
+
+def _wall_mission(tmp_path, variant: str, duration_s: int) -> Path:
+    """A mission file that runs one WALL_MISSIONS variant for `duration_s`."""
     mission = tmp_path / "wall.yaml"
     mission.write_text(
-        """
+        f"""
 mission: wall
-round: {duration_s: 80}
+round: {{duration_s: {duration_s}}}
 blackboard:
-  wall_state: {type: str}
-  pose: {type: pose}
-  pose_cov: {type: list}
-  lost: {type: bool}
-  localization_lost_s: {type: float}
-  unmapped_obstacle: {type: bool}
+  wall_state: {{type: str}}
+  pose: {{type: pose}}
+  pose_cov: {{type: list}}
+  lost: {{type: bool}}
+  localization_lost_s: {{type: float}}
+  unmapped_obstacle: {{type: bool}}
 tree:
 """
         + WALL_MISSIONS[variant]
     )
-    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
+    return mission
+
+
+@pytest.mark.parametrize("variant", list(WALL_MISSIONS))
+def test_wall_following_goes_round_a_room_at_20_cm(tmp_path, variant):
+    mission = _wall_mission(tmp_path, variant, 80)
+    arena = WALL_ROOM
     loaded = load_mission(mission)
     hal = make_sim_hal(arena, loaded.robot, 0)
     world = hal.world
@@ -192,23 +201,8 @@ def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_pa
     ahead (a localized robot following a wall drove into its own: traced)."""
     from shelterbot.behaviours.perception import robot_map
 
-    mission = tmp_path / "wall.yaml"
-    mission.write_text(
-        """
-mission: wall
-round: {duration_s: 60}
-blackboard:
-  wall_state: {type: str}
-  pose: {type: pose}
-  pose_cov: {type: list}
-  lost: {type: bool}
-  localization_lost_s: {type: float}
-  unmapped_obstacle: {type: bool}
-tree:
-"""
-        + WALL_MISSIONS[variant]
-    )
-    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
+    mission = _wall_mission(tmp_path, variant, 60)
+    arena = WALL_ROOM
     tower = (1.5, 0.3)  # by the bottom wall, where the robot follows it at 20 cm
     loaded = load_mission(mission)
     hal = make_sim_hal(arena, loaded.robot, 0)
