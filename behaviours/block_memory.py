@@ -11,7 +11,9 @@ the end of a wall the map lacks, which the robot's corner met beside a path that
 camera, ahead of the front face, did not see it; replanning without it drove into it again:
 traced). The camera cannot tell that a contact is gone (a wall's end is not a block), so a contact
 is forgotten only after CONTACT_MEMORY_S, and it is soft: the planner routes round it when it can
-and through it when it cannot."""
+and through it when it cannot. A new contact near an old one replaces it: a block too near to see
+moves along as the bumper pushes it, and a contact left at every bump of one push fenced the robot
+in with the block still in front of it (traced: 190 s of bumps with a full hopper)."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ BLOCK_HALF_M = 0.03  # a 5 cm block, as an obstacle, and a little
 CONTACT = "contact"  # the colour of what a bumper met
 CONTACT_MEMORY_S = 60.0
 CONTACT_HALF_M = 0.06  # where along the pressed half of the bumper it was is unknown
+SAME_CONTACT_M = 0.25  # a new contact this near an old one is the same thing, since moved
 
 
 @dataclass
@@ -51,6 +54,12 @@ class BlockMemory:
         """Merge the blocks seen now (world x, y, colour) from a camera at `camera_pose`; count a miss
         for every remembered block that lies well inside the view between `near` and `far` but was
         not seen, and forget it after MISSES_TO_FORGET of them."""
+        contacts = [(x, y) for x, y, colour in seen if colour == CONTACT]
+        self.blocks = [
+            b
+            for b in self.blocks
+            if b.colour != CONTACT or all(math.hypot(b.x - x, b.y - y) >= SAME_CONTACT_M for x, y in contacts)
+        ]
         matched = set()
         for x, y, colour in seen:
             best = min(

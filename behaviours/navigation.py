@@ -559,24 +559,85 @@ class ChooseBlockApproach(Leaf):
         pose = self.read("pose")
         if pose is None:
             return Status.FAILURE
-        bx, by = block_in_world(self.ctx, pose)
-        space = cspace(self.ctx)
-        mask = reachable(self.ctx, pose)
-        best, best_d = None, math.inf
-        for r in (self.args.standoff, self.args.standoff + 0.1, self.args.standoff + 0.2):
-            for k in range(24):
-                a = k * math.pi / 12
-                px, py = bx + r * math.cos(a), by + r * math.sin(a)
-                facing = math.atan2(by - py, bx - px)
-                d = math.hypot(px - pose[0], py - pose[1])
-                if d < best_d and space.valid(px, py, facing) and in_mask(mask, space, px, py):
-                    best, best_d = [float(px), float(py), float(facing)], d
-            if best is not None:
-                break
+        best = facing_pose(self.ctx, pose, *block_in_world(self.ctx, pose), self.args.standoff)
         if best is None:
             return Status.FAILURE
         self.write("goal", best)
         return Status.SUCCESS
+
+
+def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float) -> list[float] | None:
+    """A pose facing (bx, by) from about `standoff` away that the planner can reach from `pose`, the
+    nearest the robot first; None when there is none."""
+    space = cspace(ctx)
+    mask = reachable(ctx, pose)
+    for r in (standoff, standoff + 0.1, standoff + 0.2):
+        best, best_d = None, math.inf
+        for k in range(24):
+            a = k * math.pi / 12
+            px, py = bx + r * math.cos(a), by + r * math.sin(a)
+            facing = math.atan2(by - py, bx - px)
+            d = math.hypot(px - pose[0], py - pose[1])
+            if d < best_d and space.valid(px, py, facing) and in_mask(mask, space, px, py):
+                best, best_d = [float(px), float(py), float(facing)], d
+        if best is not None:
+            return best
+    return None
+
+
+class RememberedArgs(StandoffArgs):
+    site_radius: float = arg(
+        0.6, unit="m", description="blocks this near the site or a released tower are a tower's", gt=0
+    )
+    retry_after: float = arg(
+        90.0, unit="s", description="a block fetched in vain is not fetched again before this", gt=0
+    )
+
+
+@register
+class ChooseRememberedBlock(Leaf):
+    """Set the goal to a pose facing the nearest block the robot has seen but not collected (out of
+    view now: seen past another it went for, or while the hopper was full), `standoff` away; from
+    there the camera sees it and block collection takes over. Fails when the memory holds none
+    worth the trip. Each block is fetched once per `retry_after`: one not there any more is
+    forgotten when the camera looks at its place and misses it."""
+
+    kind = "ChooseRememberedBlock"
+    Args = RememberedArgs
+    reads = {"pose": "pose"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        if pose is None:
+            return Status.FAILURE
+        ctx, a = self.ctx, self.args
+        now = ctx.clock.now()
+        site = construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
+        towers = [site, *((x, y) for x, y, _ in ctx.services.get("released_towers", []))]
+        avoid = [
+            (x, y)
+            for x, y, t in ctx.services.get("failed_blocks", []) + ctx.services.get("fetched_blocks", [])
+            if now - t <= a.retry_after
+        ]
+        candidates = sorted(
+            (
+                b
+                for b in block_memory(ctx).blocks
+                if b.colour != CONTACT
+                and all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
+                and all(math.hypot(b.x - x, b.y - y) > 0.25 for x, y in avoid)
+            ),
+            key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),
+        )
+        for b in candidates[:3]:  # a reachable pose round each costs a flood fill of the map
+            goal = facing_pose(ctx, pose, b.x, b.y, a.standoff)
+            ctx.services.setdefault("fetched_blocks", []).append((b.x, b.y, now))
+            if goal is not None:
+                self.write("goal", goal)
+                return Status.SUCCESS
+        return Status.FAILURE
 
 
 class AwayArgs(LeafArgs):

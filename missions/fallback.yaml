@@ -94,6 +94,11 @@ tree:
                                   - set: {collect_after_s: {expr: round_elapsed_s + 12}}
                                   - MoveArm: {pose: stow}
                                   - fail
+                - sequence:
+                    name: fetch
+                    children:
+                      - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
+                      - subtree: fetch a block seen before
                 - selector:
                     name: wall following
                     children:

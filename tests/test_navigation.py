@@ -194,6 +194,17 @@ def test_what_the_bumper_met_is_kept_while_the_camera_sees_no_block_there_and_a_
     assert memory.blocks == []
 
 
+def test_a_block_pushed_along_by_the_bumper_leaves_one_contact_not_a_fence():
+    """A block too near to see, pushed 5 cm at each of ten bumps along one line: only where it is
+    now stays a contact (a contact at every bump fenced the robot in with a full hopper: traced)."""
+    memory = BlockMemory()
+    for k in range(10):
+        memory.observe((0.0, 0.0, 0.0), [(0.5 + 0.05 * k, 0.0, CONTACT)], float(k), 0.0)
+    assert [(round(b.x, 2), b.colour) for b in memory.blocks] == [(0.95, CONTACT)]
+    memory.observe((0.0, 0.0, 0.0), [(0.95, 0.6, CONTACT)], 11.0, 0.0)  # something else, elsewhere
+    assert len(memory.blocks) == 2
+
+
 @pytest.mark.parametrize("variant", list(WALL_MISSIONS))
 def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_path, variant):
     """No sonar sees a tower, so a tower standing by a wall is in the reflexive follower's way; the

@@ -101,6 +101,25 @@ def test_block_collection_drives_round_a_wall_to_a_block_seen_past_its_end(tmp_p
 
 
 @INPUTS
+def test_a_block_seen_before_and_out_of_view_now_is_fetched_and_collected(tmp_path, faults):
+    """A block seen once and then left behind (the robot turned away from it): the fetch subtree
+    drives back to face it from the block memory alone, and block collection picks it up."""
+    arena = room(start=Pose(x=1.0, y=1.5, theta=0.0), blocks=[Block(x=2.4, y=2.0, colour="red")])
+    body = """
+- DetectBlocks
+- Drive: {turn: 1.0, seconds: 3.2}  # about turn: the block is behind now
+- inverter: {child: DetectBlocks}
+- subtree: fetch a block seen before
+- DetectBlocks
+- subtree: block collection
+"""
+    result, engine, hal = run(one_subtree(tmp_path, body, seconds=150), arena, faults)
+    assert result.outcome == "success", result.reason
+    assert engine.board.get("blocks_stored") == 1
+    assert hal.world.hopper.columns == [["red"], []]
+
+
+@INPUTS
 def test_shelter_construction_releases_a_standing_tower_at_the_site(tmp_path, faults):
     arena = room(start=Pose(x=0.8, y=0.8, theta=0.0), sites=[Site(x=3.0, y=2.0)])
     mission = one_subtree(tmp_path, "- set: {blocks_stored: 6, column_counts: [3, 3]}\n- subtree: shelter construction")

@@ -30,6 +30,30 @@ subtrees:
           - SwitchFlipper: {delay: 2.0}
           - log: "{blocks_stored} block(s) stored, columns {column_counts}"
 
+  fetch a block seen before:
+    description: >-
+      Drive with the planner to face a block seen earlier but not collected (past another the
+      robot went for, or while the hopper was full), so that block collection sees it and takes
+      over. Fails when the memory holds none worth the trip, or on a bump.
+    tree:
+      sequence:
+        name: fetch a block seen before
+        children:
+          - ChooseRememberedBlock
+          - timeout:
+              seconds: 30
+              child:
+                sequence:
+                  name: drive to face it
+                  memory: false  # the bump check first, every tick
+                  children:
+                    - inverter: {child: DetectCollision}
+                    - sequence:
+                        children:
+                          - PlanPath: {planner: rrt, avoid_blocks: true}
+                          - FollowPath: {max_speed: 0.3}
+                          - TurnToGoal
+
   shelter construction:
     description: >-
       The document's Shelter Construction: plan to the construction site, navigate there, release
