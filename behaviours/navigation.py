@@ -578,11 +578,55 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float) ->
             px, py = bx + r * math.cos(a), by + r * math.sin(a)
             facing = math.atan2(by - py, bx - px)
             d = math.hypot(px - pose[0], py - pose[1])
-            if d < best_d and space.valid(px, py, facing) and in_mask(mask, space, px, py):
+            if (
+                d < best_d
+                and space.valid(px, py, facing)
+                and in_mask(mask, space, px, py)
+                and way_in_clear(ctx, space, (px, py), (bx, by))
+            ):
                 best, best_d = [float(px), float(py), float(facing)], d
         if best is not None:
             return best
     return None
+
+
+def way_in_clear(ctx: RunContext, space: CSpace, at: tuple[float, float], block: tuple[float, float]) -> bool:
+    """Whether the robot can drive straight from `at` to the block until its jaws close on it, with no
+    wall in the way: visual servoing drives at the block and sees no wall (the base's corner met a
+    wall's corner beside a block in a gap, again and again: traced)."""
+    heading = math.atan2(block[1] - at[1], block[0] - at[0])
+    grasp = robot_profile(ctx).footprint_side / 2 + 0.07  # the base's centre to the block, jaws closed
+    run = math.hypot(block[0] - at[0], block[1] - at[1]) - grasp
+    if run <= 0:
+        return True
+    end = (at[0] + run * math.cos(heading), at[1] + run * math.sin(heading), heading)
+    return space.motion_valid((at[0], at[1], heading), end)
+
+
+class WayArgs(LeafArgs):
+    within: float = arg(0.8, unit="m", description="servo straight in only to a block nearer than this", gt=0)
+
+
+@register
+class ClearWayToBlock(Leaf):
+    """Succeed when the block in view is nearer than `within` and the straight way in to it is clear
+    of the walls in the robot's map (so visual servoing can go from here); fail otherwise (first
+    drive to face it from a better place). Without a pose, judge by distance alone."""
+
+    kind = "ClearWayToBlock"
+    Args = WayArgs
+    reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
+    category = "planning"
+
+    def step(self) -> Status:
+        distance = self.read("block_distance")
+        if distance is None or distance >= self.args.within:
+            return Status.FAILURE
+        pose = self.read("pose")
+        if pose is None:
+            return Status.SUCCESS
+        block = block_in_world(self.ctx, pose)
+        return Status.SUCCESS if way_in_clear(self.ctx, cspace(self.ctx), (pose[0], pose[1]), block) else Status.FAILURE
 
 
 class RememberedArgs(StandoffArgs):

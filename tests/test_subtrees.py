@@ -100,6 +100,34 @@ def test_block_collection_drives_round_a_wall_to_a_block_seen_past_its_end(tmp_p
     assert min(clearance) > 0.2  # the base (0.19 m to its sides) never touched the wall
 
 
+def _base(pose, side: float = 0.378):
+    """The robot's square base at `pose`, as a shapely polygon."""
+    from shapely import affinity
+    from shapely.geometry import box
+
+    square = box(-side / 2, -side / 2, side / 2, side / 2)
+    return affinity.translate(affinity.rotate(square, pose[2], use_radians=True, origin=(0, 0)), pose[0], pose[1])
+
+
+@INPUTS
+def test_block_collection_goes_round_a_wall_corner_beside_a_near_block(tmp_path, faults):
+    """A block 0.7 m off, just past a wall's corner: servoing straight at it from here would bring
+    the base's corner into the wall's (traced in arena 1038, bump after bump), so the subtree first
+    drives to face it from where the way in is clear."""
+    wall = [(0.3, 0.93), (0.93, 0.93), (0.93, 1.05), (0.3, 1.05)]
+    arena = room(start=Pose(x=0.55, y=0.43, theta=0.62), obstacles=[wall], blocks=[Block(x=1.2, y=0.89, colour="red")])
+    mission = one_subtree(tmp_path, "- DetectBlocks\n- subtree: block collection")
+    from shapely.geometry import Polygon
+
+    gaps = []
+    result, engine, _hal = run(
+        mission, arena, faults, on_tick=lambda e: gaps.append(Polygon(wall).distance(_base(e.hal.world.pose)))
+    )
+    assert result.outcome == "success", result.reason
+    assert engine.board.get("blocks_stored") == 1
+    assert min(gaps) > 0.0  # the base never touched the wall
+
+
 @INPUTS
 def test_a_block_seen_before_and_out_of_view_now_is_fetched_and_collected(tmp_path, faults):
     """A block seen once and then left behind (the robot turned away from it): the fetch subtree

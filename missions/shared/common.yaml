@@ -22,13 +22,14 @@ blackboard:
 subtrees:
   get near the block:
     description: >-
-      A block seen far off may lie past a wall corner: drive there with the planner, to face it
-      from a short way off, and look again. A near one is servoed to from where the robot is.
+      A block seen far off may lie past a wall corner, and a near one behind a wall's corner:
+      drive with the planner to face it from a short way off, and look again. A near one with a
+      clear way in is servoed to from where the robot is.
     tree:
       selector:
         name: get near the block
         children:
-          - condition: block_distance < 0.8
+          - ClearWayToBlock: {within: 0.8}
           - timeout:
               seconds: 40
               child:
