@@ -642,9 +642,11 @@ class RememberedArgs(StandoffArgs):
 class ChooseRememberedBlock(Leaf):
     """Set the goal to a pose facing the nearest block the robot has seen but not collected (out of
     view now: seen past another it went for, or while the hopper was full), `standoff` away; from
-    there the camera sees it and block collection takes over. Fails when the memory holds none
-    worth the trip. Each block is fetched once per `retry_after`: one not there any more is
-    forgotten when the camera looks at its place and misses it."""
+    there the camera sees it and block collection takes over. What a bumper met counts too: it may
+    be a block too near to see (one in the wall follower's lane was bumped for 140 s, never seen:
+    traced). Fails when the memory holds none worth the trip. Each is fetched once per
+    `retry_after`: a block not there any more is forgotten when the camera looks at its place and
+    misses it."""
 
     kind = "ChooseRememberedBlock"
     Args = RememberedArgs
@@ -669,8 +671,7 @@ class ChooseRememberedBlock(Leaf):
             (
                 b
                 for b in block_memory(ctx).blocks
-                if b.colour != CONTACT
-                and all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
+                if all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
                 and all(math.hypot(b.x - x, b.y - y) > 0.25 for x, y in avoid)
             ),
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),

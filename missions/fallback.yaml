@@ -1,6 +1,7 @@
 # The design document's second implementation: reflexive wall following (map-informed while the
 # filter is healthy, purely reflexive otherwise), with the same block collection and shelter
-# construction subtrees as the primary mission.
+# construction subtrees as the primary mission; while localized it also fetches the blocks it has
+# seen and left (the block memory), between walls.
 mission: fallback
 description: Wall following with block collection on sight and construction at six blocks.
 robot: rss2015

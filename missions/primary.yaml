@@ -1,7 +1,8 @@
 # The design document's first implementation: localization every tick; RRT exploration with goal
 # dispersion; block collection the moment a block is seen; shelter construction at six blocks (and
 # whatever the hopper holds when the round's deploy time comes); the collision state from any task;
-# mapping of unknown walls. After a release it goes back to exploring and collecting.
+# mapping of unknown walls. Before exploring further it fetches the blocks it has seen and left.
+# After a release it goes back to exploring and collecting.
 mission: primary
 description: Explore with RRT on a localized robot, collect blocks on sight, build a 3x2 tower at the site.
 robot: rss2015
@@ -76,6 +77,11 @@ tree:
                                   - set: {collect_after_s: {expr: round_elapsed_s + 12}}
                                   - MoveArm: {pose: stow}
                                   - fail
+                - sequence:
+                    name: fetch
+                    children:
+                      - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
+                      - subtree: fetch a block seen before
                 - sequence:
                     name: explore
                     children:
