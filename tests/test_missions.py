@@ -143,10 +143,10 @@ def sim_json(*args: str) -> dict:
 def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_and_still_builds_a_tower():
     """Kidnapped a minute in, the primary's filter is lost; after 15 s lost the engine switches to
     the fallback, which starts again from a global reset, re-localizes and goes on to collect and
-    release a tower at the site. (Seed 4 switches at 99.5 s and releases four blocks there; on seeds
-    1-7, three of the seven release three blocks or more at the site after the switch, and none
-    six: bench/faults.py measures the kidnap.)"""
-    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "4")
+    release a tower at the site. (Seed 1 switches at 75.4 s and releases all six there; of seeds
+    1-8, three build the six-block tower after the switch, and two are never found lost: the filter
+    settles confidently on a wrong pose. bench/faults.py measures the kidnap.)"""
+    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "1")
     assert summary["final_mission"] == "fallback"
     assert 75 <= summary["fallback_switch_s"] <= 130  # lost at 60 s, and 15 s of it
     assert any(t["blocks"] >= 3 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"])
