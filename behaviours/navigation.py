@@ -667,11 +667,14 @@ class ChooseRememberedBlock(Leaf):
             for x, y, t in ctx.services.get("failed_blocks", []) + ctx.services.get("fetched_blocks", [])
             if now - t <= a.retry_after
         ]
+        bounds = ctx.prior_map.bounds
         candidates = sorted(
             (
                 b
                 for b in block_memory(ctx).blocks
-                if all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
+                if bounds.xmin < b.x < bounds.xmax
+                and bounds.ymin < b.y < bounds.ymax  # not a far detection's range error
+                and all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
                 and all(math.hypot(b.x - x, b.y - y) > 0.25 for x, y in avoid)
             ),
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),

@@ -91,6 +91,7 @@ subtrees:
                                       - subtree: collision state
                                 - RecoverFromCollision: {back_up: 0.0}  # blocked, or no plan: turn only (a re-spread cloud maps nothing)
                           - fail
+          - condition: not lost  # never release where a doubted pose puts the site (a kidnapped robot did, 1.4 m off)
           - DeployTower: {distance: 0.35}
           - log: "tower {towers_built} released"
 
