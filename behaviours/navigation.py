@@ -566,11 +566,12 @@ class ChooseBlockApproach(Leaf):
         return Status.SUCCESS
 
 
-def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float) -> list[float] | None:
-    """A pose facing (bx, by) from about `standoff` away that the planner can reach from `pose`, the
-    nearest the robot first; None when there is none."""
+def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, mask=None) -> list[float] | None:
+    """A pose facing (bx, by) from about `standoff` away that the planner can reach from `pose` (the
+    cells of `mask`, reachable_cells' from `pose` when not given), the nearest the robot first; None
+    when there is none."""
     space = cspace(ctx)
-    mask = reachable(ctx, pose)
+    mask = reachable(ctx, pose) if mask is None else mask
     for r in (standoff, standoff + 0.1, standoff + 0.2):
         best, best_d = None, math.inf
         for k in range(24):
@@ -662,11 +663,10 @@ class ChooseRememberedBlock(Leaf):
         now = ctx.clock.now()
         site = construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
         towers = [site, *((x, y) for x, y, _ in ctx.services.get("released_towers", []))]
-        avoid = [
-            (x, y)
-            for x, y, t in ctx.services.get("failed_blocks", []) + ctx.services.get("fetched_blocks", [])
-            if now - t <= a.retry_after
+        fetched = ctx.services["fetched_blocks"] = [
+            f for f in ctx.services.get("fetched_blocks", []) if now - f[2] <= a.retry_after
         ]
+        avoid = [(x, y) for x, y, t in ctx.services.get("failed_blocks", []) + fetched if now - t <= a.retry_after]
         bounds = ctx.prior_map.bounds
         candidates = sorted(
             (
@@ -679,9 +679,10 @@ class ChooseRememberedBlock(Leaf):
             ),
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),
         )
-        for b in candidates[:3]:  # a reachable pose round each costs a flood fill of the map
-            goal = facing_pose(ctx, pose, b.x, b.y, a.standoff)
-            ctx.services.setdefault("fetched_blocks", []).append((b.x, b.y, now))
+        mask = reachable(ctx, pose) if candidates else None
+        for b in candidates[:3]:  # the nearest few: each try is 72 footprint checks
+            goal = facing_pose(ctx, pose, b.x, b.y, a.standoff, mask)
+            fetched.append((b.x, b.y, now))
             if goal is not None:
                 self.write("goal", goal)
                 return Status.SUCCESS
