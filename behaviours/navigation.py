@@ -644,7 +644,7 @@ class ChooseRememberedBlock(Leaf):
     """Set the goal to a pose facing the nearest block the robot has seen but not collected (out of
     view now: seen past another it went for, or while the hopper was full), `standoff` away; from
     there the camera sees it and block collection takes over. What a bumper met counts too: it may
-    be a block too near to see (one in the wall follower's lane was bumped for 140 s, never seen:
+    be a block too near to see (one in the wall follower's lane was bumped for 120 s, never seen:
     traced). Fails when the memory holds none worth the trip. Each is fetched once per
     `retry_after`: a block not there any more is forgotten when the camera looks at its place and
     misses it."""
