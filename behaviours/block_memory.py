@@ -55,11 +55,12 @@ class BlockMemory:
         for every remembered block that lies well inside the view between `near` and `far` but was
         not seen, and forget it after MISSES_TO_FORGET of them."""
         contacts = [(x, y) for x, y, colour in seen if colour == CONTACT]
-        self.blocks = [
-            b
-            for b in self.blocks
-            if b.colour != CONTACT or all(math.hypot(b.x - x, b.y - y) >= SAME_CONTACT_M for x, y in contacts)
-        ]
+        if contacts:  # a bump, not a camera frame: the old contact it replaces goes
+            self.blocks = [
+                b
+                for b in self.blocks
+                if b.colour != CONTACT or all(math.hypot(b.x - x, b.y - y) >= SAME_CONTACT_M for x, y in contacts)
+            ]
         matched = set()
         for x, y, colour in seen:
             best = min(

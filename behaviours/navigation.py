@@ -25,6 +25,11 @@ from .planning import (
 from .sensing import wheel_travel
 
 
+def site(ctx: RunContext) -> tuple[float, float]:
+    """The construction site: the map's, or the roomiest free point of the robot's map."""
+    return construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
+
+
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
     """The C-space of `grid` for this robot: its square base and the hopper behind it."""
     profile = robot_profile(ctx)
@@ -114,9 +119,8 @@ class ChooseSite(Leaf):
     category = "planning"
 
     def step(self) -> Status:
-        sites = [(s.x, s.y) for s in self.ctx.prior_map.sites]
         space = cspace(self.ctx)
-        x, y = construction_site(space, sites)
+        x, y = site(self.ctx)
         pose = self.read("pose") or [x, y, 0.0]
         approach = math.atan2(y - pose[1], x - pose[0])
         # Stop past the site by the hopper's offset, so that the hopper (behind the base) is over it,
@@ -582,9 +586,11 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, ma
             facing = math.atan2(by - py, bx - px)
             if space.valid(px, py, facing) and in_mask(mask, space, px, py):
                 poses.append((r, math.hypot(px - pose[0], py - pose[1]), [float(px), float(py), float(facing)]))
+    if not poses:
+        return None
     poses.sort(key=lambda p: (p[0], p[1]))  # the nearest standoff first, then the nearest to the robot
-    clear = [p for p in poses if way_in_clear(ctx, space, (p[2][0], p[2][1]), (bx, by))]
-    return (clear or poses)[0][2] if poses else None
+    clear = (p for p in poses if way_in_clear(ctx, space, (p[2][0], p[2][1]), (bx, by)))
+    return next(clear, poses[0])[2]
 
 
 def way_in_clear(ctx: RunContext, space: CSpace, at: tuple[float, float], block: tuple[float, float]) -> bool:
@@ -657,12 +663,12 @@ class ChooseRememberedBlock(Leaf):
             return Status.FAILURE
         ctx, a = self.ctx, self.args
         now = ctx.clock.now()
-        site = construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
-        towers = [site, *((x, y) for x, y, _ in ctx.services.get("released_towers", []))]
+        towers = [site(ctx), *((x, y) for x, y, _ in ctx.services.get("released_towers", []))]
         fetched = ctx.services["fetched_blocks"] = [
             f for f in ctx.services.get("fetched_blocks", []) if now - f[2] <= a.retry_after
         ]
-        avoid = [(x, y) for x, y, t in ctx.services.get("failed_blocks", []) + fetched if now - t <= a.retry_after]
+        failed = [f for f in ctx.services.get("failed_blocks", []) if now - f[2] <= a.retry_after]
+        avoid = [(x, y) for x, y, _ in failed + fetched]
         bounds = ctx.prior_map.bounds
         candidates = sorted(
             (
@@ -676,7 +682,7 @@ class ChooseRememberedBlock(Leaf):
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),
         )
         mask = reachable(ctx, pose) if candidates else None
-        for b in candidates[:3]:  # the nearest few: each try is 72 footprint checks
+        for b in candidates[:3]:  # the nearest few: each try checks up to 72 poses round the block
             goal = facing_pose(ctx, pose, b.x, b.y, a.standoff, mask)
             fetched.append((b.x, b.y, now))
             if goal is not None:
@@ -715,7 +721,7 @@ class BlockAwayFromSite(_BlockInViewCheck):
     Args = AwayArgs
 
     def keep(self, x: float, y: float) -> bool:
-        sx, sy = construction_site(cspace(self.ctx), [(s.x, s.y) for s in self.ctx.prior_map.sites])
+        sx, sy = site(self.ctx)
         return math.hypot(x - sx, y - sy) > self.args.radius
 
 
