@@ -10,7 +10,7 @@ from typing import Literal
 from ..engine.registry import Leaf, LeafArgs, Status, arg, register
 from .arm import reach
 from .control import Pid
-from .navigation import drive, stop
+from .navigation import TOWER_HALF_M, drive, near_a_tower, stop
 from .perception import robot_profile
 from .vision import detect_blocks
 
@@ -74,6 +74,9 @@ class ApproachArgs(LeafArgs):
     aligned_within: float = arg(0.06, unit="rad", description="bearing that counts as centred", gt=0)
     blind_distance: float = arg(0.6, unit="m", description="creep straight on once the block is this near", gt=0)
     kp: float = arg(1.6, description="turn rate per radian of bearing", gt=0)
+    tower_radius: float = arg(
+        0.6, unit="m", description="blocks this near the site or a released tower are a tower's: not servoed at", gt=0
+    )
 
 
 @register
@@ -115,6 +118,7 @@ class ApproachBlock(Leaf):
         found = (
             detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision) if frame is not None else []
         )
+        found = [b for b in found if not self._a_towers(b.position_in_robot(frame.spec))]
         self.write("block_visible", bool(found))
         if not found:
             self.missed += 1
@@ -123,8 +127,7 @@ class ApproachBlock(Leaf):
                 return Status.FAILURE
             return Status.RUNNING
         self.missed = 0
-        block = found[0]
-        x, y = block.position_in_robot(frame.spec)
+        x, y = found[0].position_in_robot(frame.spec)
         bearing = math.atan2(y, x)  # from the robot's centre, not the camera
         turn = self.pid(bearing, dt)
         near = math.hypot(x, y) < self.args.blind_distance
@@ -135,6 +138,17 @@ class ApproachBlock(Leaf):
         forward = self.args.speed if abs(bearing) < 0.3 else 0.0
         drive(ctx, forward if not near else self.args.creep, turn)
         return Status.RUNNING
+
+    def _a_towers(self, at: tuple[float, float]) -> bool:
+        """Whether a block seen at `at` (robot frame) is a tower's: the detector's nearest block can
+        change during the approach, and a tower by the way to a loose block must not become the
+        target (one did, and lost a column: traced). Without a pose there is nothing to judge by."""
+        pose = self.ctx.blackboard.values.get("pose")
+        if pose is None:
+            return False
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        x, y = pose[0] + c * at[0] - s * at[1], pose[1] + s * at[0] + c * at[1]
+        return near_a_tower(self.ctx, x, y, self.args.tower_radius)
 
     def halt(self, new_status: Status) -> None:
         stop(self.ctx)
@@ -304,7 +318,7 @@ class DeployTower(_ReleaseDrivingOn):
             x, y = self.tower_at
             heading = self.ctx.blackboard.values["pose"][2]
             self.ctx.services.setdefault("released_towers", []).append((x, y, heading))  # for ChooseSite's beside_last
-            r = 0.09  # the 3x2 tower's half-width, and a little
+            r = TOWER_HALF_M
             robot_map(self.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
 
 

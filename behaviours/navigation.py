@@ -24,10 +24,20 @@ from .planning import (
 )
 from .sensing import wheel_travel
 
+TOWER_HALF_M = 0.09  # a released 3x2 tower's half-width, and a little (as the robot's map draws it)
+TOWER_HALF_BARE_M = 0.056  # and as it stands: two 5 cm columns side by side
+
 
 def site(ctx: RunContext) -> tuple[float, float]:
     """The construction site: the map's, or the roomiest free point of the robot's map."""
     return construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
+
+
+def near_a_tower(ctx: RunContext, x: float, y: float, radius: float) -> bool:
+    """Whether (x, y) lies within `radius` of the site or of a tower released elsewhere: a block
+    there is a tower's, never one to collect (servoing at a tower knocked a column off: traced)."""
+    towers = [site(ctx), *((tx, ty) for tx, ty, _ in ctx.services.get("released_towers", []))]
+    return any(math.hypot(x - tx, y - ty) <= radius for tx, ty in towers)
 
 
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
@@ -485,6 +495,8 @@ class FollowWall(Leaf):
         readings = Readings(son[self.names[0]], son[self.names[1]], ahead, self.map_left())
         forward, turn = self.follower.command(readings, now - self.last_t)
         self.last_t = now
+        if abs(forward) < 0.02 and turn and self.turn_hits_a_tower(math.copysign(1.0, turn)):
+            forward, turn = self.make_room(ahead, turn)
         drive(self.ctx, forward, turn)
         self.write("wall_state", self.follower.state)
         return Status.RUNNING
@@ -497,6 +509,12 @@ class FollowWall(Leaf):
 
     def map_ahead(self) -> float | None:
         return None
+
+    def turn_hits_a_tower(self, sign: float) -> bool:
+        return False
+
+    def make_room(self, ahead: float, turn: float) -> tuple[float, float]:
+        return 0.0, turn
 
 
 @register
@@ -530,6 +548,41 @@ class FollowWallMapped(FollowWall):
         c, s = math.cos(th), math.sin(th)
         side = np.linspace(-half, half, 9)  # 5 cm apart: a tower is 10 cm wide
         return float(robot_map(self.ctx).grid.cast(x + half * c - side * s, y + half * s + side * c, th, 2.0).min())
+
+    def turn_hits_a_tower(self, sign: float) -> bool:
+        """Whether turning on the spot `sign`-wise (the next 0.6 rad) sweeps the footprint, hopper and
+        all, into a tower the robot built: the follower turns at a wall ahead, and a tower beside it
+        lost a column to the hopper's swing (traced)."""
+        pose = self.read("pose")
+        if pose is None:
+            return False
+        x, y, th = pose
+        return self._touches_a_tower(x, y, th + sign * np.linspace(0.0, 0.6, 7), TOWER_HALF_M + 0.02)
+
+    def make_room(self, ahead: float, turn: float) -> tuple[float, float]:
+        """Instead of that turn: back away a little when nothing is behind (the walls, and the towers
+        as they stand), else creep on while there is room ahead; with neither, turn after all."""
+        x, y, th = self.read("pose")
+        bx, by = x - 0.04 * math.cos(th), y - 0.04 * math.sin(th)
+        walls = footprint_cspace(self.ctx, robot_map(self.ctx).walls_grid()).without_margin()
+        if walls.rear_free(bx, by, th) and not self._touches_a_tower(bx, by, [th], TOWER_HALF_BARE_M + 0.02):
+            return -0.08, 0.0
+        return (0.05, 0.0) if ahead > 0.12 else (0.0, turn)
+
+    def _touches_a_tower(self, x: float, y: float, headings, half: float) -> bool:
+        """Whether the footprint's outline at (x, y), at any of `headings`, comes within `half` of a
+        released tower's centre (a square's half-side)."""
+        towers = self.ctx.services.get("released_towers")
+        if not towers:
+            return False
+        outline = cspace(self.ctx).without_margin().outline
+        for a in headings:
+            c, s = math.cos(a), math.sin(a)
+            px, py = x + c * outline[:, 0] - s * outline[:, 1], y + s * outline[:, 0] + c * outline[:, 1]
+            for tx, ty, _ in towers:
+                if (np.maximum(np.abs(px - tx), np.abs(py - ty)) < half).any():
+                    return True
+        return False
 
 
 def block_in_world(ctx: RunContext, pose) -> tuple[float, float]:
@@ -663,7 +716,6 @@ class ChooseRememberedBlock(Leaf):
             return Status.FAILURE
         ctx, a = self.ctx, self.args
         now = ctx.clock.now()
-        towers = [site(ctx), *((x, y) for x, y, _ in ctx.services.get("released_towers", []))]
         fetched = ctx.services["fetched_blocks"] = [
             f for f in ctx.services.get("fetched_blocks", []) if now - f[2] <= a.retry_after
         ]
@@ -676,7 +728,7 @@ class ChooseRememberedBlock(Leaf):
                 for b in block_memory(ctx).blocks
                 if bounds.xmin < b.x < bounds.xmax
                 and bounds.ymin < b.y < bounds.ymax  # not a far detection's range error
-                and all(math.hypot(b.x - x, b.y - y) > a.site_radius for x, y in towers)
+                and not near_a_tower(ctx, b.x, b.y, a.site_radius)
                 and all(math.hypot(b.x - x, b.y - y) > 0.25 for x, y in avoid)
             ),
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),
@@ -714,15 +766,14 @@ class _BlockInViewCheck(Leaf):
 
 @register
 class BlockAwayFromSite(_BlockInViewCheck):
-    """Succeed when the block in view stands away from the construction site (fail when it is part of
-    a tower already built there, which must not be collected again)."""
+    """Succeed when the block in view stands away from the construction site and the towers released
+    elsewhere (fail when it is part of a tower, which must not be collected again)."""
 
     kind = "BlockAwayFromSite"
     Args = AwayArgs
 
     def keep(self, x: float, y: float) -> bool:
-        sx, sy = site(self.ctx)
-        return math.hypot(x - sx, y - sy) > self.args.radius
+        return not near_a_tower(self.ctx, x, y, self.args.radius)
 
 
 class GivenUpArgs(LeafArgs):

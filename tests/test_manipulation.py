@@ -9,7 +9,7 @@ import pytest
 from shelterbot.engine.loader import load_mission
 from shelterbot.engine.runner import Engine
 from shelterbot.hal.sim import make_sim_hal
-from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose
+from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose, Site
 from shelterbot.sim.scoring import score
 
 EXAMPLES = Path(__file__).parent.parent / "missions" / "examples"
@@ -127,3 +127,58 @@ def test_an_arm_leaf_does_not_validate_for_the_drive_over_robot(tmp_path):
     with pytest.raises(UserError) as info:
         load_mission(mission)
     assert [d.kind for d in info.value.diagnostics] == ["capability"]
+
+
+SERVO_PAST_A_TOWER = """
+mission: servo past a tower
+robot: rss2015
+round: {duration_s: 60, deploy_before_end_s: 0}
+blackboard:
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  block_visible: {type: bool}
+  block_colour: {type: str}
+  block_bearing: {type: float}
+  block_distance: {type: float}
+  blocks_in_view: {type: int}
+  blocks_stored: {type: int, default: 0}
+  column_counts: {type: list, default: [0, 0]}
+  flipper: {type: str, default: A}
+  last_release_s: {type: float, default: -100.0}
+tree:
+  parallel:
+    policy: selected
+    selected: [collect]
+    children:
+      - repeat: {child: {Localize: {particles: 300}}}
+      - sequence:
+          name: collect
+          children:
+            - DetectBlocks
+            - MoveArm: {pose: ready, gripper: open}
+            - timeout: {seconds: 25, child: ApproachBlock}
+            - GraspBlock
+"""
+
+
+def test_servoing_never_takes_a_block_standing_at_the_site(tmp_path):
+    """The nearest block in view stands at the construction site (a tower's): the robot servos at
+    the loose one beyond it, and the one at the site stays where it is."""
+    path = tmp_path / "servo.yaml"
+    path.write_text(SERVO_PAST_A_TOWER)
+    a = math.radians(22)
+    arena = room(
+        sites=[Site(x=1.7, y=1.5)],
+        blocks=[
+            Block(x=1.7, y=1.5, colour="red"),
+            Block(x=1.0 + 1.4 * math.cos(a), y=1.5 + 1.4 * math.sin(a), colour="blue"),  # 0.8 m from the site
+        ],
+    )
+    result, _, world = run(load_mission(path), arena)
+    assert result.outcome == "success"
+    assert world.hopper.columns == [["blue"], []]
+    red = [b for b in world.blocks.values() if b.colour == "red"]
+    assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.7, 1.5)) < 0.05

@@ -9,6 +9,8 @@ import pytest
 
 from shelterbot.behaviours.block_memory import CONTACT, CONTACT_MEMORY_S, BlockMemory
 from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.navigation import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace
+from shelterbot.behaviours.perception import robot_map
 from shelterbot.behaviours.planning import CSpace, PlannerConfig, plan
 from shelterbot.engine.loader import load_mission
 from shelterbot.engine.runner import Engine
@@ -147,6 +149,33 @@ tree:
         + WALL_MISSIONS[variant]
     )
     return mission
+
+
+def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_path):
+    """A tower the robot released stands just behind and left of where the follower turns at the
+    room's first corner (as in a traced round that lost a column): the turn must not sweep the
+    footprint, hopper and all, through it. No sensor sees a tower; only the robot's map has it."""
+    loaded = load_mission(_wall_mission(tmp_path, "map-informed", 40))
+    hal = make_sim_hal(WALL_ROOM, loaded.robot, 0)
+    world = hal.world
+    tx, ty = 2.33, 1.26  # 0.26 m beside the straight run, 0.14 m behind the turn
+    gaps = []
+
+    def tick(engine):
+        if "released_towers" not in engine.ctx.services:  # as DeployTower leaves it
+            engine.ctx.services["released_towers"] = [(tx, ty, 0.0)]
+            r = TOWER_HALF_M
+            robot_map(engine.ctx).add_obstacle([(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)])
+        x, y, th = world.pose
+        o = cspace(engine.ctx).without_margin().outline
+        px = x + math.cos(th) * o[:, 0] - math.sin(th) * o[:, 1]
+        py = y + math.sin(th) * o[:, 0] + math.cos(th) * o[:, 1]
+        gaps.append(float(np.maximum(np.abs(px - tx), np.abs(py - ty)).min()) - TOWER_HALF_BARE_M)
+
+    Engine(loaded, hal, None, prior_map=WALL_ROOM.prior(), on_tick=tick).run()
+    assert min(gaps) > 0.0  # without the guard the hopper's corner went 4.7 cm into it
+    x, y, _ = world.pose
+    assert math.hypot(x - 1.5, y - 1.0) > 0.5  # and it went on round the room
 
 
 @pytest.mark.parametrize("variant", list(WALL_MISSIONS))
