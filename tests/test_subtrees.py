@@ -65,6 +65,9 @@ def run(mission: Path, arena: ArenaMap, faults: Faults, seed: int = 1, on_tick=N
 
 
 def room(**kw) -> ArenaMap:
+    """A 4 x 3 m room with its site in a far corner unless one is given (without one, the site is
+    the roomiest point, the middle, and blocks within 0.6 m of a site are a tower's, never taken)."""
+    kw.setdefault("sites", [Site(x=3.5, y=2.6)])
     return ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4.0, ymax=3.0), **kw)
 
 
