@@ -115,9 +115,9 @@ class ApproachBlock(Leaf):
             drive(ctx, self.args.creep, 0.0)
             return Status.RUNNING
         frame = ctx.read("camera")
-        found = (
-            detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision) if frame is not None else []
-        )
+        if frame is None:  # a dropped frame is no news: the last command stands (counted as misses, four
+            return Status.RUNNING  # in a row gave the block up: 0.8% a tick at 30% drops)
+        found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision)
         found = [b for b in found if not self._a_towers(b.position_in_robot(frame.spec))]
         self.write("block_visible", bool(found))
         if not found:

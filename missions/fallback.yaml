@@ -53,7 +53,7 @@ tree:
                 - sequence:
                     name: deploy time
                     children:
-                      - condition: deploy_due and blocks_stored > 0
+                      - condition: deploy_due and blocks_stored > 0 and towers_built == 0
                       - selector:
                           children:
                             - sequence:
@@ -64,6 +64,11 @@ tree:
                                 children:
                                   - condition: localization_lost_s > 30
                                   - subtree: release here
+                - sequence:
+                    name: keep the tower standing
+                    children:  # a tower stands: a part load released beside it risks it for nothing (one knocked the first over: traced)
+                      - condition: deploy_due and towers_built > 0 and blocks_stored < params.blocks_per_tower
+                      - Drive: {seconds: 2}  # stand still
                 - sequence:
                     name: construct
                     children:

@@ -1,8 +1,9 @@
 # The design document's first implementation: localization every tick; RRT exploration with goal
 # dispersion; block collection the moment a block is seen; shelter construction at six blocks (and
-# whatever the hopper holds when the round's deploy time comes); the collision state from any task;
+# whatever the hopper holds when the round's deploy time comes, unless a tower stands already: then
+# it stands still, rather than risk that tower for a part one); the collision state from any task;
 # mapping of unknown walls. Before exploring further it fetches the blocks it has seen and left.
-# After a release it goes back to exploring and collecting.
+# After a release before the deploy time it goes back to exploring and collecting.
 mission: primary
 description: Explore with RRT on a localized robot, collect blocks on sight, build a 3x2 tower at the site.
 robot: rss2015
@@ -52,8 +53,13 @@ tree:
                 - sequence:
                     name: deploy time
                     children:
-                      - condition: deploy_due and blocks_stored > 0
+                      - condition: deploy_due and blocks_stored > 0 and towers_built == 0
                       - subtree: shelter construction
+                - sequence:
+                    name: keep the tower standing
+                    children:  # a tower stands: a part load released beside it risks it for nothing (one knocked the first over: traced)
+                      - condition: deploy_due and towers_built > 0 and blocks_stored < params.blocks_per_tower
+                      - Drive: {seconds: 2}  # stand still
                 - sequence:
                     name: construct
                     children:

@@ -10,6 +10,7 @@ from shelterbot.engine.loader import load_mission
 from shelterbot.engine.runner import Engine
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose, Site
+from shelterbot.sim.faults import Faults
 from shelterbot.sim.scoring import score
 
 EXAMPLES = Path(__file__).parent.parent / "missions" / "examples"
@@ -182,3 +183,19 @@ def test_servoing_never_takes_a_block_standing_at_the_site(tmp_path):
     assert world.hopper.columns == [["blue"], []]
     red = [b for b in world.blocks.values() if b.colour == "red"]
     assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.7, 1.5)) < 0.05
+
+
+def test_visual_servoing_gets_the_block_with_half_the_camera_frames_dropped(tmp_path):
+    """A dropped frame is no news, not the block lost from view: counted as misses, four in a row
+    gave the block up (0.3^4 a tick at 30% drops, most of a long approach)."""
+    a = math.radians(15)
+    arena = room(blocks=[Block(x=1.0 + 1.2 * math.cos(a), y=1.5 + 1.2 * math.sin(a), colour="green")])
+    path = tmp_path / "collect.yaml"  # the example, looking until a frame comes
+    text = (EXAMPLES / "collect_one.yaml").read_text()
+    path.write_text(text.replace("      - DetectBlocks\n", "      - retry: {attempts: 20, child: DetectBlocks}\n"))
+    assert path.read_text() != text
+    mission = load_mission(path)
+    hal = make_sim_hal(arena, mission.robot, 3, Faults(camera_drop=0.5))
+    result = Engine(mission, hal, None, seed=3, prior_map=arena.prior()).run()
+    assert result.outcome == "success"
+    assert hal.world.hopper.columns == [["green"], []]
