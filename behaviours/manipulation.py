@@ -10,7 +10,7 @@ from typing import Literal
 from ..engine.registry import Leaf, LeafArgs, Status, arg, register
 from .arm import reach
 from .control import Pid
-from .navigation import TOWER_HALF_M, drive, near_a_tower, stop
+from .navigation import TOWER_HALF_M, drive, near_a_tower, stop, tower_places
 from .perception import robot_profile
 from .vision import detect_blocks
 
@@ -118,7 +118,8 @@ class ApproachBlock(Leaf):
         if frame is None:  # a dropped frame is no news: the last command stands (counted as misses, four
             return Status.RUNNING  # in a row gave the block up: 0.8% a tick at 30% drops)
         found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision)
-        found = [b for b in found if not self._a_towers(b.position_in_robot(frame.spec))]
+        if found:
+            found = self._loose(found, frame.spec)
         self.write("block_visible", bool(found))
         if not found:
             self.missed += 1
@@ -139,16 +140,21 @@ class ApproachBlock(Leaf):
         drive(ctx, forward if not near else self.args.creep, turn)
         return Status.RUNNING
 
-    def _a_towers(self, at: tuple[float, float]) -> bool:
-        """Whether a block seen at `at` (robot frame) is a tower's: the detector's nearest block can
-        change during the approach, and a tower by the way to a loose block must not become the
-        target (one did, and lost a column: traced). Without a pose there is nothing to judge by."""
+    def _loose(self, found: list, spec) -> list:
+        """The blocks in `found` that are not a tower's: the detector's nearest block can change
+        during the approach, and a tower by the way to a loose block must not become the target
+        (one did, and lost a column: traced). Without a pose there is nothing to judge by."""
         pose = self.ctx.blackboard.values.get("pose")
         if pose is None:
-            return False
+            return found
+        towers = tower_places(self.ctx)
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        x, y = pose[0] + c * at[0] - s * at[1], pose[1] + s * at[0] + c * at[1]
-        return near_a_tower(self.ctx, x, y, self.args.tower_radius)
+        loose = []
+        for b in found:
+            bx, by = b.position_in_robot(spec)
+            if not near_a_tower(towers, pose[0] + c * bx - s * by, pose[1] + s * bx + c * by, self.args.tower_radius):
+                loose.append(b)
+        return loose
 
     def halt(self, new_status: Status) -> None:
         stop(self.ctx)

@@ -33,11 +33,15 @@ def site(ctx: RunContext) -> tuple[float, float]:
     return construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
 
 
-def near_a_tower(ctx: RunContext, x: float, y: float, radius: float) -> bool:
-    """Whether (x, y) lies within `radius` of the site or of a tower released elsewhere: a block
-    there is a tower's, never one to collect (servoing at a tower knocked a column off: traced)."""
-    towers = [site(ctx), *((tx, ty) for tx, ty, _ in ctx.services.get("released_towers", []))]
-    return any(math.hypot(x - tx, y - ty) <= radius for tx, ty in towers)
+def tower_places(ctx: RunContext) -> list[tuple[float, float]]:
+    """The site and the towers released elsewhere: a block near one is a tower's, never one to
+    collect (servoing at a tower knocked a column off: traced)."""
+    return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.services.get("released_towers", []))]
+
+
+def near_a_tower(places: list[tuple[float, float]], x: float, y: float, radius: float) -> bool:
+    """Whether (x, y) lies within `radius` of one of `places` (tower_places' answer, got once)."""
+    return any(math.hypot(x - tx, y - ty) <= radius for tx, ty in places)
 
 
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
@@ -722,13 +726,14 @@ class ChooseRememberedBlock(Leaf):
         failed = [f for f in ctx.services.get("failed_blocks", []) if now - f[2] <= a.retry_after]
         avoid = [(x, y) for x, y, _ in failed + fetched]
         bounds = ctx.prior_map.bounds
+        towers = tower_places(ctx)
         candidates = sorted(
             (
                 b
                 for b in block_memory(ctx).blocks
                 if bounds.xmin < b.x < bounds.xmax
                 and bounds.ymin < b.y < bounds.ymax  # not a far detection's range error
-                and not near_a_tower(ctx, b.x, b.y, a.site_radius)
+                and not near_a_tower(towers, b.x, b.y, a.site_radius)
                 and all(math.hypot(b.x - x, b.y - y) > 0.25 for x, y in avoid)
             ),
             key=lambda b: math.hypot(b.x - pose[0], b.y - pose[1]),
@@ -773,7 +778,7 @@ class BlockAwayFromSite(_BlockInViewCheck):
     Args = AwayArgs
 
     def keep(self, x: float, y: float) -> bool:
-        return not near_a_tower(self.ctx, x, y, self.args.radius)
+        return not near_a_tower(tower_places(self.ctx), x, y, self.args.radius)
 
 
 class GivenUpArgs(LeafArgs):
