@@ -61,6 +61,15 @@ class LocalizationParams(BaseModel):
     )
     update_min_m: float = Field(0.03, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
     update_min_rad: float = Field(0.05, ge=0, description="or this much turning (update_min_a)")
+    global_check: bool = Field(True, description="when the pose is in doubt, search the whole map alongside")
+    doubt_unexplained: float = Field(
+        0.5, gt=0, le=1, description="a share of unexplained beams in one update above this puts the pose in doubt"
+    )
+    check_window_s: float = Field(30.0, gt=0, description="a global check gives up after this long")
+    check_min_s: float = Field(8.0, ge=0, description="a global check decides no sooner than this")
+    check_margin: float = Field(
+        30.0, ge=0, description="log-likelihood by which the search's pose must beat the tracked one to replace it"
+    )
 
 
 @dataclass
@@ -109,6 +118,7 @@ class UpdateResult:
     best_rms_m: float
     unmapped: bool
     resampled: bool
+    relocalized: bool = False  # a global check found the robot elsewhere and moved the particles there
 
 
 def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
@@ -139,6 +149,12 @@ class ParticleFilter:
         self.travel = (0.0, 0.0)  # distance and turn since the last correction
         self.fit = 0.0  # running share of beams the best particle leaves unexplained
         self._was_lost = False
+        self.score = np.zeros(n)  # each particle's summed log-likelihood since its cloud was spread
+        self.search: ParticleFilter | None = None  # a global check in progress (see _check_globally)
+        self.search_since = 0.0
+        self.search_ended: float | None = None
+        self.tracked_score = 0.0  # the tracked cloud's best log-likelihood, summed over the search's updates
+        self.checks = self.relocalizations = 0
 
     # ---- initialisation ----------------------------------------------------------------------
 
@@ -149,6 +165,7 @@ class ParticleFilter:
         self.bad_since = self.obstacle_since = None
         self.fit = 0.0
         self._was_lost = False
+        self.search = None
 
     def respread(self, spread_xy: float, spread_theta: float, keep: float = 0.5) -> None:
         """After a bump: `keep` of the particles drawn from the cloud as it is (a bump rarely moves the
@@ -181,6 +198,7 @@ class ParticleFilter:
         self._uniform_weights()
         self.bad_since = self.obstacle_since = None
         self.fit = 0.0
+        self.search = None
 
     def _random_free(self, n: int) -> np.ndarray:
         free = np.argwhere(self.grid.distance > ROBOT_CLEARANCE_M)
@@ -193,6 +211,7 @@ class ParticleFilter:
         n = len(self.particles)
         self.weights = np.full(n, 1.0 / n)
         self.log_w = np.zeros(n)
+        self.score = np.zeros(n)
 
     # ---- motion ------------------------------------------------------------------------------
 
@@ -203,6 +222,8 @@ class ParticleFilter:
         if abs(d) < 1e-6 and abs(dth) < 1e-6:
             return
         self.travel = (self.travel[0] + abs(d), self.travel[1] + abs(dth))
+        if self.search is not None:
+            self.search.predict(d_left, d_right, wheel_base)
         p = self.params
         n = len(self.particles)
         d_n = d + self.rng.normal(0, p.odom_trans * abs(d) + p.odom_cross * abs(dth), n)
@@ -267,12 +288,15 @@ class ParticleFilter:
         # that no sensor faces from drifting into it on odometry).
         inside = self.grid.clearance(self.particles[:, 0], self.particles[:, 1]) < self.params.footprint_clearance_m
         log_l = np.where(inside, log_l - 8.0, log_l)
+        self.score += log_l
         best = int(np.argmax(log_l))
         misses = self._endpoint_miss(self.particles[best : best + 1], beams)[0]
         rms = float(np.sqrt(np.mean(misses**2)))
         # Lost or not is judged on the share of beams the best particle leaves unexplained: a wall
         # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
         missed = misses > self.params.explained_m
+        if self.params.global_check and self._check_globally(beams, float(log_l[best]), float(np.mean(missed)), rms, t):
+            return UpdateResult(True, rms, False, True, relocalized=True)
         one_obstacle = self._one_unmapped_obstacle(beams, missed, best, t)
         unexplained = 0.0 if one_obstacle else float(np.mean(missed))
         self.fit += 0.2 * (unexplained - self.fit)
@@ -301,8 +325,10 @@ class ParticleFilter:
             if len(index) > self.params.particles and self._spread() < 2 * self.params.lost_spread_m:
                 index = index[:: len(index) // self.params.particles][: self.params.particles]
             self.particles = self.particles[index]
+            score = self.score[index]
             self.best_index = int(np.searchsorted(index, best)) if best in index else 0
             self._uniform_weights()
+            self.score = score  # a particle's history goes with it
             resampled = True
             if self.params.inject and self.w_slow > 0:
                 share = max(0.0, 1.0 - self.w_fast / self.w_slow)
@@ -310,6 +336,58 @@ class ParticleFilter:
                 if k:
                     self.particles[self.rng.choice(len(self.particles), k, replace=False)] = self._random_free(k)
         return UpdateResult(True, rms, one_obstacle, resampled)
+
+    def _check_globally(self, beams: Beams, tracked: float, unexplained: float, rms: float, t: float) -> bool:
+        """The kidnapped robot's way back: a pose in doubt (lost, a bad fit, or most beams of one
+        update unexplained) starts a search over the whole map, a second filter spread uniformly
+        that weighs the same readings. A wrong pose can fit again within seconds (a maze repeats:
+        arena 1016 was kidnapped 2.3 m and fitted to the centimetre 5 s later, traced), so the fit
+        alone cannot clear the doubt; history does. Once the search has converged, and has run for
+        `check_min_s`, its pose replaces the tracked one if it lies elsewhere and explained every
+        reading since the doubt arose better by `check_margin` (the tracked side is scored by its
+        best particle at each update, which flatters it). Returns whether the pose was replaced."""
+        p = self.params
+        if self.search is None:
+            doubt = self._was_lost or rms > p.bad_fit_m or (len(beams) >= 6 and unexplained > p.doubt_unexplained)
+            rested = self.search_ended is None or t - self.search_ended >= p.check_min_s
+            if not (doubt and rested):
+                return False
+            self.search = ParticleFilter(self.grid, p.model_copy(update={"global_check": False}), self.rng)
+            self.search.reset_uniform()
+            self.search_since, self.tracked_score = t, 0.0
+            self.checks += 1
+        search = self.search
+        search.grid = self.grid
+        self.tracked_score += tracked
+        search.update(beams, t, force=True)
+        age = t - self.search_since
+        if age >= p.check_min_s and search._spread() < 0.1:
+            theirs, _ = search.estimate()
+            mine, _ = self.estimate()
+            apart = math.hypot(theirs[0] - mine[0], theirs[1] - mine[1]) > 0.3 or abs(_wrap(theirs[2] - mine[2])) > 0.5
+            if not apart:
+                self._end_check(t)  # the search agrees: the doubt is cleared
+            elif float(search.score.max()) - self.tracked_score > p.check_margin:
+                self._take(search)
+                self._end_check(t)
+                return True
+        if age > p.check_window_s:
+            self._end_check(t)
+        return False
+
+    def _take(self, search: ParticleFilter) -> None:
+        """The search's cloud becomes the tracked one: the robot was found elsewhere."""
+        index = _systematic(search.weights, self.rng)
+        index = index[:: max(1, len(index) // self.params.particles)][: self.params.particles]
+        self.particles = search.particles[index].copy()
+        self._uniform_weights()
+        self.bad_since = self.obstacle_since = None
+        self.fit = 0.0
+        self._was_lost = False
+        self.relocalizations += 1
+
+    def _end_check(self, t: float) -> None:
+        self.search, self.search_ended = None, t
 
     def _one_unmapped_obstacle(self, beams: Beams, missed: np.ndarray, best: int, t: float) -> bool:
         """Whether the missed beams are one obstacle the map lacks (a hidden wall filling the camera's
