@@ -153,7 +153,6 @@ class ParticleFilter:
         self.search: ParticleFilter | None = None  # a global check in progress (see _check_globally)
         self.search_since = 0.0
         self.search_ended: float | None = None
-        self.tracked_score = 0.0  # the tracked cloud's best log-likelihood, summed over the search's updates
         self.checks = self.relocalizations = 0
 
     # ---- initialisation ----------------------------------------------------------------------
@@ -175,9 +174,12 @@ class ParticleFilter:
         pose, _ = self.estimate()
         n = self.params.particles
         k = round(keep * n)
-        kept = self.particles[self.rng.choice(len(self.weights), k, p=self.weights)] if k else np.zeros((0, 3))
-        self.particles = np.vstack([kept, self._round(pose, spread_xy, spread_theta, n - k)])
+        pick = self.rng.choice(len(self.weights), k, p=self.weights) if k else np.zeros(0, dtype=int)
+        kept_score = self.score[pick]
+        self.particles = np.vstack([self.particles[pick], self._round(pose, spread_xy, spread_theta, n - k)])
         self._uniform_weights()
+        # the new particles take the best kept history, which can only flatter the tracked cloud in a check
+        self.score = np.concatenate([kept_score, np.full(n - k, kept_score.max() if k else 0.0)])
 
     def _round(self, pose, spread_xy: float, spread_theta: float, n: int) -> np.ndarray:
         """n particles drawn round a pose."""
@@ -295,7 +297,7 @@ class ParticleFilter:
         # Lost or not is judged on the share of beams the best particle leaves unexplained: a wall
         # the map lacks spoils a few beams (the RMS flags those for mapping); a wrong pose, most.
         missed = misses > self.params.explained_m
-        if self.params.global_check and self._check_globally(beams, float(log_l[best]), float(np.mean(missed)), rms, t):
+        if self.params.global_check and self._check_globally(beams, log_l, float(np.mean(missed)), t):
             return UpdateResult(True, rms, False, True, relocalized=True)
         one_obstacle = self._one_unmapped_obstacle(beams, missed, best, t)
         unexplained = 0.0 if one_obstacle else float(np.mean(missed))
@@ -337,28 +339,29 @@ class ParticleFilter:
                     self.particles[self.rng.choice(len(self.particles), k, replace=False)] = self._random_free(k)
         return UpdateResult(True, rms, one_obstacle, resampled)
 
-    def _check_globally(self, beams: Beams, tracked: float, unexplained: float, rms: float, t: float) -> bool:
-        """The kidnapped robot's way back: a pose in doubt (lost, a bad fit, or most beams of one
-        update unexplained) starts a search over the whole map, a second filter spread uniformly
-        that weighs the same readings. A wrong pose can fit again within seconds (a maze repeats:
-        arena 1016 was kidnapped 2.3 m and fitted to the centimetre 5 s later, traced), so the fit
-        alone cannot clear the doubt; history does. Once the search has converged, and has run for
-        `check_min_s`, its pose replaces the tracked one if it lies elsewhere and explained every
-        reading since the doubt arose better by `check_margin` (the tracked side is scored by its
-        best particle at each update, which flatters it). Returns whether the pose was replaced."""
+    def _check_globally(self, beams: Beams, log_l: np.ndarray, unexplained: float, t: float) -> bool:
+        """The kidnapped robot's way back: a pose in doubt (lost, or most beams of one update
+        unexplained) starts a search over the whole map, a second filter spread uniformly that
+        weighs the same readings. A wrong pose can fit again within seconds (a maze repeats: arena
+        1016 was kidnapped 2.3 m and fitted to the centimetre 5 s later, traced), so the fit alone
+        cannot clear the doubt; history does. Each particle carries the summed log-likelihood of
+        its history (`score`, reset in the tracked cloud when the search starts). Once the search
+        has converged, and has run for `check_min_s`, its pose replaces the tracked one if it lies
+        elsewhere and its best history beats the tracked cloud's best by `check_margin`. Returns
+        whether the pose was replaced."""
         p = self.params
         if self.search is None:
-            doubt = self._was_lost or rms > p.bad_fit_m or (len(beams) >= 6 and unexplained > p.doubt_unexplained)
+            doubt = self._was_lost or (len(beams) >= 6 and unexplained > p.doubt_unexplained)
             rested = self.search_ended is None or t - self.search_ended >= p.check_min_s
             if not (doubt and rested):
                 return False
             self.search = ParticleFilter(self.grid, p.model_copy(update={"global_check": False}), self.rng)
             self.search.reset_uniform()
-            self.search_since, self.tracked_score = t, 0.0
+            self.search_since = t
+            self.score = log_l.copy()  # the tracked histories count from the readings that raised the doubt
             self.checks += 1
         search = self.search
         search.grid = self.grid
-        self.tracked_score += tracked
         search.update(beams, t, force=True)
         age = t - self.search_since
         if age >= p.check_min_s and search._spread() < 0.1:
@@ -367,7 +370,7 @@ class ParticleFilter:
             apart = math.hypot(theirs[0] - mine[0], theirs[1] - mine[1]) > 0.3 or abs(_wrap(theirs[2] - mine[2])) > 0.5
             if not apart:
                 self._end_check(t)  # the search agrees: the doubt is cleared
-            elif float(search.score.max()) - self.tracked_score > p.check_margin:
+            elif float(search.score.max() - self.score.max()) > p.check_margin:
                 self._take(search)
                 self._end_check(t)
                 return True
