@@ -96,14 +96,12 @@ class BlockMemory:
         """A block was just picked up (or released) around here."""
         self.blocks = [b for b in self.blocks if math.hypot(b.x - x, b.y - y) > radius]
 
-    def obstacles(
-        self, away_from: tuple[float, float] | None = None, clear: float = 0.0
-    ) -> list[list[tuple[float, float]]]:
+    def obstacles(self, *keep_out: tuple[float, float, float]) -> list[list[tuple[float, float]]]:
         """The remembered blocks as small square obstacles, for planning (but not those within
-        `clear` of `away_from`)."""
+        `clear` of any (x, y, clear) in `keep_out`)."""
         squares = []
         for b in self.blocks:
-            if away_from is None or math.hypot(b.x - away_from[0], b.y - away_from[1]) > clear:
+            if all(math.hypot(b.x - x, b.y - y) > clear for x, y, clear in keep_out):
                 r = CONTACT_HALF_M if b.colour == CONTACT else BLOCK_HALF_M
                 squares.append([(b.x - r, b.y - r), (b.x + r, b.y - r), (b.x + r, b.y + r), (b.x - r, b.y + r)])
         return squares

@@ -62,10 +62,18 @@ def cspace(ctx: RunContext) -> CSpace:
     return cached
 
 
-def cspace_with_blocks(ctx: RunContext, pose, keep_clear: float = 0.22) -> CSpace | None:
-    """The robot's map with the loose blocks it remembers drawn in as obstacles (but not ones within
-    `keep_clear` of the robot: it may be touching them), or None when it remembers none."""
-    squares = block_memory(ctx).obstacles((pose[0], pose[1]), keep_clear)
+def cspace_with_blocks(
+    ctx: RunContext, pose, goal=None, keep_clear: float = 0.22, goal_clear: float = 0.35
+) -> CSpace | None:
+    """The robot's map with the loose blocks it remembers drawn in as obstacles, or None when it
+    remembers none. Left out: those within `keep_clear` of the robot (it may be touching them) and
+    those within `goal_clear` of the goal (the base's corners and the hopper reach 0.27 m from its
+    centre). A goal that loose blocks make unreachable made the planner plan through every block:
+    arena 1015, with blocks lying round the site, bumped one block on the way 40 times in 250 s."""
+    keep_out = [(pose[0], pose[1], keep_clear)]
+    if goal is not None:
+        keep_out.append((goal[0], goal[1], goal_clear))
+    squares = block_memory(ctx).obstacles(*keep_out)
     if not squares:
         return None
     return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
@@ -214,7 +222,7 @@ class PlanPath(Leaf):
         seed = int(self.ctx.rng.integers(1 << 30))
         result = None
         if self.args.avoid_blocks:
-            space = cspace_with_blocks(self.ctx, pose)
+            space = cspace_with_blocks(self.ctx, pose, goal)
             if space is not None:
                 result = plan(space, tuple(pose), tuple(goal), config, seed=seed)
         if result is None or not result.ok:

@@ -106,6 +106,7 @@ class LocalizeArgs(LeafArgs):
     sigma_hit: float = arg(0.06, unit="m", description="range noise of the likelihood field", gt=0)
     estimate: Literal["best", "mean"] = arg("mean", description="best particle or weighted mean")
     inject: bool = arg(False, description="inject random particles when the fit drops (AMCL)")
+    global_check: bool = arg(True, description="when the pose is in doubt, search the whole map alongside")
     start: Literal["known", "uniform"] = arg("known", description="start at the map's start pose, or anywhere")
     use_fiducials: bool = arg(True, description="use the depth fiducials as well as the sonars")
 
@@ -144,6 +145,7 @@ class Localize(Leaf):
                 sigma_hit=a.sigma_hit,
                 estimate=a.estimate,
                 inject=a.inject,
+                global_check=a.global_check,
             )
             pf = ParticleFilter(robot_map(ctx).walls_grid(), params, ctx.rng)
             start = ctx.prior_map.start
@@ -183,6 +185,9 @@ class Localize(Leaf):
         self.write("unmapped_obstacle", result.unmapped)
         if result.unmapped:
             ctx.services["unmapped_pose"] = pose
+        if result.relocalized and ctx.trace is not None:
+            where = f"{pose[0]:.2f}, {pose[1]:.2f}"
+            ctx.trace.log(t, "warning", f"relocalized: a global check found the robot at {where}", self.name)
         self._trace(t, pose, pf)
         return Status.SUCCESS
 

@@ -1,6 +1,7 @@
 """Navigation in the simulator: path following, replanning after a stray, collision detection and
 recovery, and the exploration mission."""
 
+import itertools
 import math
 from pathlib import Path
 
@@ -262,3 +263,26 @@ def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_pa
         assert min(nearest) > 0.05  # passed it, clear of its 10 cm width
     else:
         assert min(nearest) < 0.05  # what the map-informed follower avoids
+
+
+def test_loose_blocks_round_the_goal_do_not_make_the_planner_drive_through_a_contact_on_the_way():
+    """Blocks lying round the site make its approach pose collide, and planning round all remembered
+    blocks then fell back to a plan through every one of them: arena 1015 bumped the same block on
+    the way 40 times in 250 s. The blocks round the goal are left out; the one on the way is not."""
+    from shelterbot.behaviours.navigation import cspace_with_blocks
+    from shelterbot.behaviours.perception import block_memory
+    from shelterbot.engine.blackboard import Blackboard
+    from shelterbot.engine.registry import RunContext
+
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4.0, ymax=3.0), start=Pose(x=0.6, y=1.5, theta=0.0))
+    hal = make_sim_hal(arena, RSS, 0)
+    ctx = RunContext(Blackboard([]), hal.clock, hal, prior_map=arena.prior(), services={"profile": RSS})
+    start, goal = (0.6, 1.5, 0.0), (3.2, 1.5, 0.0)
+    round_goal = [(3.2, 1.75, "red"), (3.45, 1.5, "green"), (3.2, 1.25, "blue")]
+    block_memory(ctx).observe(start, [*round_goal, (1.9, 1.5, CONTACT)], 0.0, 0.0)
+    assert not cspace_with_blocks(ctx, start, None).valid(*goal)  # every block in: the goal collides
+    result = plan(cspace_with_blocks(ctx, start, goal), start, goal, PlannerConfig(algorithm="rrt"), seed=1)
+    assert result.ok, result.reason
+    points = np.array([p[:2] for p in result.path])
+    dense = np.concatenate([np.linspace(a, b, 20) for a, b in itertools.pairwise(points)])
+    assert np.hypot(dense[:, 0] - 1.9, dense[:, 1] - 1.5).min() > 0.2  # round the contact, not into it

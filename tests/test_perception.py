@@ -212,6 +212,60 @@ def test_a_mission_localizes_and_detects_blocks_in_the_simulator(tmp_path):
     assert trace.topic("/localization/particles")
 
 
+def _kidnapped_tour(params: LocalizationParams, ticks: int, kidnap_at_s: float = 5.0):
+    """The bundled arena's scripted tour with a kidnap, the filter following from the start pose and
+    left to itself: its position error at each tick, and the filter."""
+    from shelterbot.behaviours.sensing import wheel_travel
+    from shelterbot.sim.faults import Faults
+    from shelterbot.sim.tour import ScriptedTour
+
+    arena, _ = load_map()
+    hal = make_sim_hal(arena, RSS, 0, Faults(kidnap_at_s=kidnap_at_s))
+    world = hal.world
+    pf = ParticleFilter(OccupancyGrid.from_map(arena, include_hidden=False), params, np.random.default_rng(0))
+    pf.reset_at((arena.start.x, arena.start.y, arena.start.theta))
+    tour = ScriptedTour(world)
+    last = hal.devices["encoders"].read()
+    errors = []
+    for tick in range(ticks):
+        tour.step(tick)
+        hal.clock.sleep_until((tick + 1) * 0.1)
+        enc = hal.devices["encoders"].read()
+        pf.predict(*wheel_travel(last, enc, RSS), RSS.drive.wheel_base)
+        last = enc
+        beams = observation_beams(hal.devices["sonars"].read(), hal.devices["camera"].read(), RSS)
+        pf.update(beams, hal.clock.now())
+        pf.is_lost(hal.clock.now())
+        pose, _ = pf.estimate()
+        x, y, _ = world.pose
+        errors.append(math.hypot(pose[0] - x, pose[1] - y))
+    return np.array(errors), pf
+
+
+def test_a_kidnapped_filter_finds_the_robot_again_by_itself():
+    """No reset from the mission: the doubt the kidnap raises starts a search over the whole map,
+    and once the search has the robot, its pose replaces the wrong one."""
+    errors, pf = _kidnapped_tour(LocalizationParams(), 400)
+    assert errors[55] > 0.3  # kidnapped: the estimate was well off
+    assert pf.relocalizations >= 1
+    assert max(errors[-100:]) < 0.05  # found, and stayed found
+
+
+def test_without_the_global_check_a_kidnapped_filter_stays_wrong():
+    """What the check is for: tracking alone never gets back from a kidnap."""
+    errors, pf = _kidnapped_tour(LocalizationParams(global_check=False), 400)
+    assert pf.checks == 0
+    assert min(errors[-100:]) > 0.3
+
+
+def test_a_global_check_does_not_move_a_well_localized_filter():
+    """Checks started on a tour without a kidnap (readings a tower or a hidden wall spoil would start
+    them) agree with the tracked pose and end without moving it."""
+    errors, pf = _kidnapped_tour(LocalizationParams(doubt_unexplained=0.05), 400, kidnap_at_s=1e9)
+    assert pf.checks >= 1 and pf.relocalizations == 0
+    assert errors.max() < 0.25
+
+
 def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_count():
     """A global reset spreads more particles than tracking needs; re-spreading round the estimate
     after it (a bump soon after) must not trip over the larger set."""
