@@ -4,7 +4,10 @@
   arenas with hidden walls): targets RMSE at most 3 cm and 2 degrees;
 - global localization from a uniform start: converged to within 10 cm inside 20 s of motion in at
   least 90% of runs;
-- update time for 1000 particles: target at most 2 ms.
+- update time for 1000 particles: target at most 2 ms;
+- kidnap recovery (the document model): a robot teleported 10 s into a tour, the filter left to
+  itself, found again (within 10 cm for the last 5 s of a 60 s tour) with the global check and,
+  as the baseline, without it.
 
 The last line is one JSON object with every figure.
 """
@@ -25,14 +28,17 @@ from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena
 from shelterbot.maps.grid import OccupancyGrid
 from shelterbot.maps.io import load_map
+from shelterbot.sim.faults import Faults
 from shelterbot.sim.tour import ScriptedTour
 
 PROFILE = load_profile("rss2015")
 
 
-def run(arena, model: str, seconds: float, seed: int, start: str = "known", particles: int = 1000, **params):
+def run(
+    arena, model: str, seconds: float, seed: int, start: str = "known", particles: int = 1000, faults=None, **params
+):
     """Run the filter on a tour; returns per-tick (position error, heading error) and update times."""
-    hal = make_sim_hal(arena, PROFILE, seed)
+    hal = make_sim_hal(arena, PROFILE, seed, faults)
     world = hal.world
     grid = OccupancyGrid.from_map(arena, include_hidden=False)
     pf = ParticleFilter(
@@ -110,6 +116,25 @@ def main() -> None:
             f"p95 {f['p95_m'] * 100:.1f} cm; global {f['global_converged']} within 10 cm after 20 s "
             f"(target 90%); update {f['update_ms_1000']:.2f} ms (target 2 ms)"
         )
+    n_kidnap = 2 if opts.quick else 10
+    for label, check in (("kidnap_with_check", True), ("kidnap_without_check", False)):
+        found, times = 0, []
+        for k in range(n_kidnap):
+            kidnap = Faults(kidnap_at_s=10.0)
+            errors, _ = run(generate_arena(3000 + k), "document", 60.0, 200 + k, faults=kidnap, global_check=check)
+            far = np.nonzero(errors[:, 0] >= 0.10)[0]
+            if not far.size or far[-1] < len(errors) - 50:  # within 10 cm for the last 5 s
+                found += 1
+                times.append(max(0.0, (far[-1] + 1) / 10 - 10.0) if far.size else 0.0)
+        figures[label] = {
+            "found": f"{found}/{n_kidnap}",
+            "rate": round(found / n_kidnap, 3),
+            "median_s_to_found": round(float(np.median(times)), 1) if times else None,
+        }
+        print(f"{label:21s} found again in {found}/{n_kidnap} tours, median {figures[label]['median_s_to_found']} s")
+    figures["kidnap_found_ratio_to_baseline"] = round(
+        figures["kidnap_with_check"]["rate"] / max(figures["kidnap_without_check"]["rate"], 1 / n_kidnap), 3
+    )
     ratio = figures["likelihood"]["update_ms_1000"] / max(figures["document"]["update_ms_1000"], 1e-9)
     figures["likelihood_to_document_update_ratio"] = round(ratio, 3)
     print(json.dumps(figures))
