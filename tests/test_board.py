@@ -240,11 +240,12 @@ def test_the_board_watchdog_stops_the_motors_when_the_laptop_goes_quiet(emulator
         enc, dec = P.Encoder(), P.Decoder()
         port.write(enc.encode(P.Msg.HELLO, P.Hello()))
         port.write(enc.encode(P.Msg.WHEEL_PWM, P.WheelPwm(120, 120)))
-        sent = time.monotonic()
-        board.wait_for("pwm 120 120")
-        line = board.wait_for("watchdog", timeout=3)
-        quiet_for = time.monotonic() - sent
-        assert "motors stopped" in line and quiet_for < 1.5
+        driven = board.wait_for("pwm 120 120")
+        line = board.wait_for("watchdog", timeout=10)
+        # the board's own clock stamps its log: it stopped the motors soon after the last frame (the
+        # test's wall clock is not asked: on a loaded machine the emulator's output arrives late)
+        quiet_for = float(line.split()[0]) - float(driven.split()[0])
+        assert "motors stopped" in line and 0.2 <= quiet_for < 1.0
         reports = []
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:
