@@ -92,8 +92,9 @@ def main() -> None:
             ratios.append("-" if ratio is None else f"{ratio:.2f}")
         view.add_row(name, *rates, *ratios)
     Console(width=160).print(view)
-    worst = min((figures[n]["primary"]["success_rate"] for n in FAULTS if "primary" in figures.get(n, {})), default=0)
-    print(f"{len(rows)} rounds in {wall:.0f} s; the primary's worst single fault: {worst:.0%} (target 70%)")
+    primary = [figures[n]["primary"]["success_rate"] for n in FAULTS if "primary" in figures.get(n, {})]
+    worst = f"the primary's worst single fault: {min(primary):.0%} (target 70%)" if primary else "the primary not run"
+    print(f"{len(rows)} rounds in {wall:.0f} s; {worst}")
     print(json.dumps({"arenas": arenas, "round_s": duration or 600, "wall_s": round(wall, 1), "faults": figures}))
 
 
