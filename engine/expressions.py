@@ -105,13 +105,13 @@ class _Checker(ast.NodeTransformer):
 
     def visit_Attribute(self, node: ast.Attribute) -> ast.AST:
         dotted = _dotted(node)
-        if dotted is None or dotted[0] not in ("params", "args") or dotted[1].startswith("_"):
+        if dotted is None or dotted[0] not in ("params", "args") or dotted[1].startswith("_") or "__" in dotted[1]:
             self.refuse(node, "attribute access", "only params.NAME and args.NAME may use a dot")
         _kind, value = self._resolve(node, dotted[1], dotted[0])
         return ast.copy_location(ast.Constant(value), node)
 
     def visit_Name(self, node: ast.Name) -> ast.AST:
-        if node.id.startswith("__"):
+        if "__" in node.id:  # a double underscore anywhere: no name in a mission needs one
             self.refuse(node, f"the name '{node.id}'")
         if node.id in _LITERAL_NAMES:
             return ast.copy_location(ast.Constant(_LITERAL_NAMES[node.id]), node)
