@@ -161,9 +161,7 @@ class ParticleFilter:
         """Particles round `pose`: a new start, so how badly the readings fit is forgotten."""
         self.particles = self._round(pose, spread_xy, spread_theta, self.params.particles)
         self._uniform_weights()
-        self.bad_since = self.obstacle_since = None
-        self.fit = 0.0
-        self._was_lost = False
+        self._forget_fit()
         self.search = None
 
     def respread(self, spread_xy: float, spread_theta: float, keep: float = 0.5) -> None:
@@ -198,8 +196,7 @@ class ParticleFilter:
         count with KLD sampling); resampling brings the count back down once they agree."""
         self.particles = self._random_free(max(self.params.global_particles, self.params.particles))
         self._uniform_weights()
-        self.bad_since = self.obstacle_since = None
-        self.fit = 0.0
+        self._forget_fit(keep_lost=True)
         self.search = None
 
     def _random_free(self, n: int) -> np.ndarray:
@@ -208,6 +205,17 @@ class ParticleFilter:
         x, y = self.grid.cell_centre(pick[:, 0], pick[:, 1])
         jitter = self.rng.uniform(-0.5, 0.5, (n, 2)) * self.grid.resolution
         return np.column_stack([x + jitter[:, 0], y + jitter[:, 1], self.rng.uniform(-np.pi, np.pi, n)])
+
+    def _forget_fit(self, keep_lost: bool = False) -> None:
+        """A new start: how badly the readings fitted is forgotten (and whether lost, unless kept)."""
+        self.bad_since = self.obstacle_since = None
+        self.fit = 0.0
+        if not keep_lost:
+            self._was_lost = False
+
+    def _thin(self, index: np.ndarray) -> np.ndarray:
+        """A resampled index cut evenly to the tracking count (a global cloud is larger)."""
+        return index[:: max(1, len(index) // self.params.particles)][: self.params.particles]
 
     def _uniform_weights(self) -> None:
         n = len(self.particles)
@@ -325,7 +333,7 @@ class ParticleFilter:
         if n_eff < self.params.resample_ratio * len(self.weights):
             index = _systematic(self.weights, self.rng)
             if len(index) > self.params.particles and self._spread() < 2 * self.params.lost_spread_m:
-                index = index[:: len(index) // self.params.particles][: self.params.particles]
+                index = self._thin(index)
             self.particles = self.particles[index]
             score = self.score[index]
             self.best_index = int(np.searchsorted(index, best)) if best in index else 0
@@ -380,13 +388,9 @@ class ParticleFilter:
 
     def _take(self, search: ParticleFilter) -> None:
         """The search's cloud becomes the tracked one: the robot was found elsewhere."""
-        index = _systematic(search.weights, self.rng)
-        index = index[:: max(1, len(index) // self.params.particles)][: self.params.particles]
-        self.particles = search.particles[index].copy()
+        self.particles = search.particles[self._thin(_systematic(search.weights, self.rng))].copy()
         self._uniform_weights()
-        self.bad_since = self.obstacle_since = None
-        self.fit = 0.0
-        self._was_lost = False
+        self._forget_fit()
         self.relocalizations += 1
 
     def _end_check(self, t: float) -> None:
