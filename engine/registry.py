@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import py_trees
 from pydantic import BaseModel, ConfigDict, Field
 
+from ..hal.freshness import HalFault
+
 if TYPE_CHECKING:
     from .blackboard import Blackboard
 
@@ -118,6 +120,8 @@ class Leaf(py_trees.behaviour.Behaviour):
         self._failed_start = False
         try:
             self.start()
+        except HalFault:
+            raise  # the robot's readings cannot be trusted: the engine ends the run, no leaf decides
         except Exception as exc:
             self._failed_start = True
             self.ctx.leaf_error(self, exc)
@@ -127,6 +131,8 @@ class Leaf(py_trees.behaviour.Behaviour):
             return Status.FAILURE
         try:
             return self.step()
+        except HalFault:
+            raise
         except Exception as exc:
             self.ctx.leaf_error(self, exc)
             return Status.FAILURE

@@ -1,5 +1,6 @@
 """The tick loop: ticks the mission's tree at a fixed rate on the HAL's clock, switches to the
-fallback mission when the primary says so, and stops cleanly on every exit path."""
+fallback mission when the primary says so, ends with a fault when the HAL's readings cannot be
+trusted, and on every exit path stops the actuators and closes the trace."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 import py_trees
 
 from ..hal.base import Hal
+from ..hal.freshness import HalFault
 from .blackboard import Blackboard
 from .builder import BuiltTree, build_tree
 from .loader import Mission
@@ -22,7 +24,8 @@ from .trace import Trace
 
 @dataclass
 class RunResult:
-    """How a run ended. `outcome` is success, failure, round_end or stopped."""
+    """How a run ended. `outcome` is success, failure, round_end, stopped (a signal or a request) or
+    fault (the HAL's readings went stale or its link failed: `reason` says which)."""
 
     outcome: str
     reason: str
@@ -107,9 +110,11 @@ class Engine:
         clock = self.hal.clock
         t0 = clock.now()
         tick = 0
+        skipped = 0  # ticks not run while the HAL was waiting for its link: the schedule keeps the wall's pace
+        paused: str | None = None
         outcome, reason, switched = "stopped", "", None
-        self._start(self.primary, 0.0, 0, {})
         try:
+            self._start(self.primary, 0.0, 0, {})
             while True:
                 elapsed = clock.now() - t0
                 if self._stop_reason is not None:
@@ -117,11 +122,18 @@ class Engine:
                     break
                 fault = self.hal.health()
                 if fault is not None:
-                    outcome, reason = "stopped", fault
+                    outcome, reason = "fault", fault
                     break
                 if elapsed >= self.duration - 1e-9:
                     outcome, reason = "round_end", f"the round's {self.duration:g} s are over"
                     break
+                waiting = self.hal.waiting()
+                if waiting is not None or paused is not None:
+                    paused = self._pause(elapsed, tick, waiting, paused)
+                    if paused is not None:
+                        skipped += 1
+                        clock.sleep_until(t0 + (tick + skipped) * self.period)
+                        continue
                 assert self.board is not None and self.built is not None
                 values = self.board.values
                 remaining = self.duration - elapsed
@@ -164,17 +176,14 @@ class Engine:
                     tick += 1
                     break
                 tick += 1
-                clock.sleep_until(t0 + tick * self.period)
+                clock.sleep_until(t0 + (tick + skipped) * self.period)
+        except HalFault as exc:
+            outcome, reason = "fault", str(exc)
         except BaseException as exc:
             outcome, reason = "stopped", f"{type(exc).__name__}: {exc}"
             raise
         finally:
-            elapsed = clock.now() - t0
-            self._halt(elapsed, tick)
-            self.hal.stop_all()
-            if self.trace is not None:
-                self.trace.event(elapsed, tick, "stop", outcome=outcome, reason=reason)
-                self.trace.close()
+            self._finish(clock.now() - t0, tick, outcome, reason)
         return RunResult(
             outcome,
             reason,
@@ -184,6 +193,38 @@ class Engine:
             switched,
             dict(self.board.values) if self.board else {},
         )
+
+    def _pause(self, t: float, tick: int, waiting: str | None, paused: str | None) -> str | None:
+        """Enter, stay in or leave the pause while the HAL waits for its link; returns the new state."""
+        if waiting is not None and paused is None:
+            problems = self.hal.stop_all()
+            if self.trace is not None:
+                extra = {"stop_problems": problems} if problems else {}
+                self.trace.event(t, tick, "pause", reason=waiting, **extra)
+        elif waiting is None and paused is not None and self.trace is not None:
+            self.trace.event(t, tick, "resume", after=paused)
+        return waiting
+
+    def _finish(self, t: float, tick: int, outcome: str, reason: str) -> None:
+        """Halt the tree, stop every actuator and close the trace: each step runs even if one before raised."""
+        problems: list[str] = []
+        try:
+            self._halt(t, tick)
+        except Exception as exc:
+            problems.append(f"halting the tree: {type(exc).__name__}: {exc}")
+        try:
+            problems += self.hal.stop_all()
+        except Exception as exc:
+            problems.append(f"stopping the actuators: {type(exc).__name__}: {exc}")
+        if self.trace is None:
+            return
+        try:
+            if outcome == "fault":
+                self.trace.event(t, tick, "fault", reason=reason)
+            extra = {"stop_problems": problems} if problems else {}
+            self.trace.event(t, tick, "stop", outcome=outcome, reason=reason, **extra)
+        finally:
+            self.trace.close()
 
     def _should_switch(self, fb: Any, status: Status, values: dict[str, Any]) -> bool:
         if status == Status.FAILURE and fb.on_failure:

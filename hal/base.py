@@ -12,7 +12,8 @@ from .clock import Clock, SimClock
 class Hal:
     """A backend's devices by name (`drive`, `sonars`, ...) and the clock they all share.
 
-    `stop_all` is what the engine calls on every exit path: each device that can stop, stops.
+    `stop_all` is what the engine calls on every exit path: each device that can stop is told to,
+    even when another one's stop raised.
     """
 
     clock: Clock
@@ -21,25 +22,38 @@ class Hal:
     world: Any = None  # the simulated world behind a sim backend: truth for scoring and tests, never for skills
 
     def health(self) -> str | None:
-        """Why the backend cannot go on (the board is gone), or None; the engine stops on a reason."""
+        """Why the backend cannot go on (the board is gone, its readings are stale), or None; the
+        engine ends the run with a fault on a reason."""
+        return None
+
+    def waiting(self) -> str | None:
+        """Why the backend has no readings just now but expects them back (a link reconnecting), or
+        None; the engine skips ticks meanwhile, with the actuators stopped."""
         return None
 
     def stats(self) -> dict[str, Any]:
         """Figures of the link to the robot for the run's summary (frames, corrupt frames, ...)."""
         return {}
 
-    def stop_all(self) -> None:
-        for device in self.devices.values():
-            stop = getattr(device, "stop", None)
-            if callable(stop):
-                stop()
+    def stop_all(self) -> list[str]:
+        """Tell every device to stop; returns what went wrong on the way (one line per device)."""
+        return _call_each(self.devices, "stop")
 
-    def close(self) -> None:
-        self.stop_all()
-        for device in self.devices.values():
-            close = getattr(device, "close", None)
-            if callable(close):
-                close()
+    def close(self) -> list[str]:
+        """Stop everything, then close every device; returns what went wrong on the way."""
+        return self.stop_all() + _call_each(self.devices, "close")
+
+
+def _call_each(devices: dict[str, Any], method: str) -> list[str]:
+    problems = []
+    for name, device in devices.items():
+        call = getattr(device, method, None)
+        if callable(call):
+            try:
+                call()
+            except Exception as exc:  # one device's failure must not keep the others running
+                problems.append(f"{name}.{method}: {type(exc).__name__}: {exc}")
+    return problems
 
 
 def clock_only_hal(realtime: bool = False) -> Hal:

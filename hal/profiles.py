@@ -163,6 +163,13 @@ class VisionSpec(_Spec):
     colours: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]]
 
 
+class FreshnessSpec(_Spec):
+    """How old a reading may be before the backend counts it as a fault and stops the robot."""
+
+    max_age_s: float = Field(0.3, gt=0, description="sensor readings (encoders, sonars, bumpers, arm), s")
+    camera_max_age_s: float = Field(1.0, gt=0, description="camera frames, s")
+
+
 class PidGains(_Spec):
     kp: float
     ki: float = 0.0
@@ -189,6 +196,7 @@ class RobotProfile(BaseModel):
     channel: ChannelSpec | None = None
     vision: VisionSpec | None = None
     pid: dict[str, PidGains] = {}
+    freshness: FreshnessSpec = FreshnessSpec()
     source: str = Field("", exclude=True)
 
     def has(self, capability: str) -> bool:

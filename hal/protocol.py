@@ -247,6 +247,11 @@ class Decoder:
         self._last_seq: int | None = None
         self.stats = DecoderStats()
 
+    @property
+    def pending(self) -> int:
+        """Bytes held while waiting for a frame's delimiter."""
+        return len(self._buf)
+
     def resync(self) -> None:
         """Forget a partial frame and the sequence (after a reconnection); the counts stay."""
         self._buf.clear()

@@ -2,11 +2,10 @@
 
 Addressed as `serial:/dev/ttyUSB0?baud=115200` (options: `baud`, `reconnect_s`, the time to wait
 for a replugged board before giving up, and `hello_s`). A reader thread decodes the board's
-sensor reports, stamps each with the HAL clock when it arrives, and counts corrupt frames; a
-heartbeat goes out every 100 ms so the board's 250 ms watchdog stays quiet while the mission runs.
-When the port fails (an unplug), the link reopens it for `reconnect_s`; past that the HAL reports a
-fault, which stops the run. Every exit path sends STOP: `stop_all` on the engine's way out and
-`close` after it.
+sensor reports and stamps each with the HAL clock; a heartbeat keeps the board's 250 ms watchdog
+quiet. Reports older than the profile's `freshness.max_age_s`, or whose board clock stopped, are a
+fault (`health`); while the port is being reopened after an unplug the run waits (`waiting`).
+Every exit path sends STOP.
 """
 
 from __future__ import annotations
@@ -23,6 +22,7 @@ import serial
 from ..engine.errors import UserError
 from .base import Hal
 from .clock import WallClock
+from .freshness import FreshnessWatch, HalFault, guard_reads
 from .interfaces import ArmState, BumperReading, EncoderReading, HopperState, SonarReading
 from .profiles import RobotProfile
 from .protocol import (
@@ -30,6 +30,7 @@ from .protocol import (
     BUMP_RIGHT,
     GRIPPER_SWITCH,
     NO_RANGE_MM,
+    PROTOCOL_VERSION,
     Decoder,
     Encoder,
     Hello,
@@ -42,6 +43,7 @@ from .protocol import (
 )
 
 HEARTBEAT_S = 0.1
+REPORTS = "sensor report"
 
 
 @dataclass(frozen=True)
@@ -76,9 +78,12 @@ def parse_address(text: str) -> SerialAddress:
 class BoardLink:
     """The serial port, its reader and heartbeat threads, and the board's latest report."""
 
-    def __init__(self, address: SerialAddress, clock: WallClock):
+    def __init__(self, address: SerialAddress, clock: WallClock, max_age_s: float = 0.3):
         self.address = address
         self.clock = clock
+        self.freshness = FreshnessWatch(max_age_s, f"the board on {address.port}")
+        self.bad_ack: str | None = None
+        self.bytes_in = 0
         self._port: serial.Serial | None = None
         self._lock = threading.Lock()
         self._encoder = Encoder()
@@ -100,14 +105,26 @@ class BoardLink:
         ]
         for thread in self._threads:
             thread.start()
-        if not self._hello.wait(address.hello_s):
-            self.close()
-            raise UserError.single(
-                address.port,
-                "no-board",
-                f"no board answered on {address.port} within {address.hello_s:g} s",
-                "check the cable and the baud rate, or start `shelterbot board-emulator`",
+        answered = self._hello.wait(address.hello_s)
+        if answered and self.bad_ack is None:
+            self.freshness.expect(REPORTS, clock.now())
+            return
+        self.send(Msg.STOP)  # whatever is on the other end, it is told to stop before we leave
+        self.close()
+        if self.bad_ack is not None:
+            raise HalFault(self.bad_ack)
+        if self.bytes_in:
+            d = self.decoder.stats
+            raise HalFault(
+                f"the board on {address.port} sent {self.bytes_in} bytes but no HELLO_ACK decoded within "
+                f"{address.hello_s:g} s ({d.corrupt} corrupt frames, {d.overlong} runs without a delimiter)"
             )
+        raise UserError.single(
+            address.port,
+            "no-board",
+            f"no board answered on {address.port} within {address.hello_s:g} s",
+            "check the cable and the baud rate, or start `shelterbot board-emulator`",
+        )
 
     def _open(self) -> None:
         try:
@@ -162,11 +179,18 @@ class BoardLink:
             if not data:
                 continue
             t = self.clock.now()
+            self.bytes_in += len(data)
             for kind, _seq, message in self.decoder.feed(data):
                 if kind == Msg.SENSORS:
                     self.latest, self.latest_t = message, t
                     self.reports += 1
+                    self.freshness.seen(REPORTS, t, message.board_ms / 1000)
                 elif kind == Msg.HELLO_ACK:
+                    if message.version != PROTOCOL_VERSION:
+                        self.bad_ack = (
+                            f"the board on {self.address.port} speaks protocol version {message.version}, "
+                            f"not {PROTOCOL_VERSION}: update its firmware or shelterbot"
+                        )
                     self.board = message
                     self._hello.set()
                 elif kind == Msg.EVENT:
@@ -183,6 +207,7 @@ class BoardLink:
             with self._lock:
                 self._port = port
                 self.decoder.resync()  # drop the half frame the unplug cut
+            self.freshness.restart(self.clock.now())
             self.connected.set()
             self.reconnections += 1
             self.send(Msg.HELLO, Hello())
@@ -198,13 +223,38 @@ class BoardLink:
                 self.send(Msg.HEARTBEAT)
 
     def report(self) -> tuple[float, Sensors]:
-        """The newest sensor report and when it came; waits for the first one."""
-        deadline = time.monotonic() + 2.0
+        """The newest sensor report and when it came (HAL clock, s); waits for the first one as long as
+        the freshness bound allows, then raises HalFault."""
+        deadline = time.monotonic() + self.freshness.max_age_s
         while self.latest is None and time.monotonic() < deadline and self.fault is None:
-            time.sleep(0.01)
+            time.sleep(0.005)
         if self.latest is None:
-            raise RuntimeError(self.fault or "no sensor report from the board")
+            raise HalFault(self.fault or self.health() or f"no sensor report from the board on {self.address.port}")
         return self.latest_t, self.latest
+
+    def health(self) -> str | None:
+        """Why the board's reports can no longer be trusted, or None (also None while reconnecting)."""
+        if self.fault is not None:
+            return self.fault
+        if self._port is None:
+            return None
+        found = self.freshness.check(self.clock.now())
+        if found is None:
+            return None
+        d, pending = self.decoder.stats, self.decoder.pending
+        if d.corrupt or d.overlong or pending:
+            found += (
+                f"; instead came {d.corrupt} corrupt frames, {d.overlong} runs without a delimiter"
+                f" and {pending} bytes waiting for a delimiter"
+            )
+        return found
+
+    def waiting(self) -> str | None:
+        if self.fault is None and self._port is None:
+            return (
+                f"the board on {self.address.port} is unplugged: reopening it for up to {self.address.reconnect_s:g} s"
+            )
+        return None
 
     def close(self) -> None:
         """Stop the threads and close the port (the HAL's `stop_all` has sent STOP before)."""
@@ -278,9 +328,9 @@ class SerialArm(_Device):
         return ArmState(t, float(s), float(e), float(g), bool(r.flags & GRIPPER_SWITCH))
 
     def stop(self) -> None:
-        """Hold where the servos are now."""
-        _, r = self.link.report()
-        if len(r.servos_us) >= 3:
+        """Hold where the servos were last reported (the board's STOP holds them too)."""
+        r = self.link.latest
+        if r is not None and len(r.servos_us) >= 3:
             self.command(*r.servos_us[:3])
 
 
@@ -311,7 +361,10 @@ class SerialHal(Hal):
     link: BoardLink | None = None
 
     def health(self) -> str | None:
-        return self.link.fault if self.link is not None else None
+        return self.link.health() if self.link is not None else None
+
+    def waiting(self) -> str | None:
+        return self.link.waiting() if self.link is not None else None
 
     def stats(self) -> dict[str, Any]:
         link = self.link
@@ -324,17 +377,25 @@ class SerialHal(Hal):
             "lost_frames": d.lost,
             "reconnections": link.reconnections,
             "board_events": list(link.events),
+            "freshness": link.freshness.stats(),
         }
 
-    def stop_all(self) -> None:
-        super().stop_all()
-        if self.link is not None:
+    def stop_all(self) -> list[str]:
+        """STOP first, then each device's own stop, then STOP again: the last frame the board sees."""
+        if self.link is None:
+            return super().stop_all()
+        self.link.send(Msg.STOP)
+        try:
+            return super().stop_all()
+        finally:
             self.link.send(Msg.STOP)
 
-    def close(self) -> None:
-        super().close()
-        if self.link is not None:
-            self.link.close()
+    def close(self) -> list[str]:
+        try:
+            return super().close()
+        finally:
+            if self.link is not None:
+                self.link.close()
 
 
 def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> SerialHal:
@@ -342,7 +403,7 @@ def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> 
     if profile.drive is None:
         raise UserError.single("--hal", "bad-hal", f"robot profile {profile.name} has no drive figures")
     clock = WallClock()
-    link = BoardLink(parse_address(address), clock)
+    link = BoardLink(parse_address(address), clock, profile.freshness.max_age_s)
     devices: dict[str, Any] = {
         "drive": SerialDrive(link, profile),
         "encoders": SerialEncoders(link, profile),
@@ -356,4 +417,5 @@ def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> 
     if camera is not None:
         camera.clock = clock  # frames are stamped by the HAL clock, as every reading is
         devices["camera"] = camera
+    guard_reads(devices, clock, profile.freshness.max_age_s, profile.freshness.camera_max_age_s)
     return SerialHal(clock, devices, name="serial", link=link)

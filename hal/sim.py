@@ -12,6 +12,7 @@ from ..sim.sensors import SonarModel, read_bumpers, read_encoders
 from ..sim.world import SimWorld
 from .base import Hal
 from .clock import SimClock
+from .freshness import guard_reads
 from .interfaces import ArmState, BumperReading, CameraFrame, EncoderReading, HopperState, SonarReading
 from .profiles import RobotProfile
 
@@ -145,4 +146,6 @@ def make_sim_hal(
         devices["hopper"] = SimHopper(world)
     if profile.channel is not None:
         devices["channel"] = SimChannel(world)
-    return Hal(SimClock(advance=world.step_until), devices, name="sim", world=world)
+    clock = SimClock(advance=world.step_until)
+    guard_reads(devices, clock, profile.freshness.max_age_s, profile.freshness.camera_max_age_s)
+    return Hal(clock, devices, name="sim", world=world)

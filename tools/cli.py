@@ -285,23 +285,28 @@ def _execute(
     record_frames=False,
 ) -> None:
     from ..engine.loader import load_mission, parse_overrides
-    from .rounds import play_round
+    from ..hal.freshness import HalFault
+    from .rounds import FAULT_EXIT, play_round, record_connection_fault
 
     path = mission or bundled_mission("primary.yaml")
     prior = None
+    trace_path = None
+    map_label = str(map_file.resolve()) if map_file else "bundled:default"
     try:
         loaded = load_mission(path, parse_overrides(overrides or []))
+        if not no_trace:
+            trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
         if hal.startswith("serial:"):
             prior = _load_map_or_exit(map_file).prior()
         backend = make_backend(hal, loaded.robot, map_file, seed, faults, realtime, camera)
     except UserError as exc:
         raise fail(exc) from None
+    except HalFault as exc:
+        record_connection_fault(trace_path, loaded, seed, hal, map_label, rate, str(exc))
+        _say_fault(str(exc), trace_path)
+        raise typer.Exit(FAULT_EXIT) from None
     if not quiet:
         _setup_logging(False)
-    trace_path = None
-    if not no_trace:
-        trace_path = trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
-    map_label = str(map_file.resolve()) if map_file else "bundled:default"
     try:
         summary, result = play_round(
             loaded,
@@ -345,7 +350,16 @@ def _execute(
             out.print(f"  trace {trace_path}", highlight=False)
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
         raise typer.Exit(128 + getattr(signal, result.reason).value)
+    if result.outcome == "fault":
+        _say_fault(result.reason, trace_path)
+        raise typer.Exit(FAULT_EXIT)
     raise typer.Exit(0 if succeeded else 1)
+
+
+def _say_fault(reason: str, trace_path: Path | None) -> None:
+    """The one line a fault ends a run with, on stderr."""
+    where = f"; the trace {trace_path} records it" if trace_path else ""
+    err.print(f"fault: {reason}. Every actuator was sent STOP{where}.", highlight=False, soft_wrap=True)
 
 
 @app.command()

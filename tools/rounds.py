@@ -11,6 +11,25 @@ from typing import Any
 
 import numpy as np
 
+FAULT_EXIT = 3  # the run ended because the robot's readings or link could not be trusted
+
+
+def record_connection_fault(
+    trace_path: Path | None, loaded, seed: int, hal_name: str, map_label: str, rate_hz: float, reason: str
+) -> None:
+    """A trace of a run that never started because the backend failed to connect: its one fault."""
+    if trace_path is None:
+        return
+    from ..engine.trace import Trace
+
+    metadata = {"mission": loaded.display, "seed": seed, "hal": hal_name, "map": map_label, "rate_hz": rate_hz}
+    trace = Trace(trace_path, metadata=metadata)
+    try:
+        trace.event(0.0, 0, "fault", reason=reason)
+        trace.event(0.0, 0, "stop", outcome="fault", reason=reason)
+    finally:
+        trace.close()
+
 
 def play_round(
     loaded,
