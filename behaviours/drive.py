@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from ..engine.context import need
 from ..engine.registry import Leaf, LeafArgs, Status, arg, register
+from .perception import robot_profile
 
 
 class DriveArgs(LeafArgs):
@@ -21,20 +23,19 @@ class Drive(Leaf):
     category = "control"
 
     def start(self) -> None:
-        profile = self.ctx.services["profile"]
-        d = profile.drive
+        d = robot_profile(self.ctx).drive
         v, w = self.args.forward, self.args.turn
         left = (v - w * d.wheel_base / 2) / d.wheel_radius
         right = (v + w * d.wheel_base / 2) / d.wheel_radius
-        self.ctx.hal.devices["drive"].set_velocity(left, right)
+        need(self.ctx.devices.drive, "drive").set_velocity(left, right)
         self.end_time = self.ctx.clock.now() + self.args.seconds
 
     def step(self) -> Status:
         if self.ctx.clock.now() < self.end_time:
             return Status.RUNNING
-        self.ctx.hal.devices["drive"].stop()
+        need(self.ctx.devices.drive, "drive").stop()
         return Status.SUCCESS
 
     def halt(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
-            self.ctx.hal.devices["drive"].stop()
+            need(self.ctx.devices.drive, "drive").stop()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+from ..engine.context import need
 from ..engine.registry import Leaf, LeafArgs, Status, arg, register
 from .arm import reach
 from .control import Pid
@@ -48,7 +49,7 @@ class MoveArm(Leaf):
         arm = robot_profile(self.ctx).arm
         x, z = pose_target(arm, self.args.pose)
         self.pulses = reach(arm, x, z)
-        device = self.ctx.hal.devices["arm"]
+        device = need(self.ctx.devices.arm, "arm")
         current = device.read().gripper_us
         self.gripper = {"open": arm.gripper_open_us, "closed": arm.gripper_closed_us, "keep": current}[
             self.args.gripper
@@ -59,7 +60,7 @@ class MoveArm(Leaf):
     def step(self) -> Status:
         if self.pulses is None:
             return Status.FAILURE
-        state = self.ctx.hal.devices["arm"].read()
+        state = need(self.ctx.devices.arm, "arm").read()
         done = (
             abs(state.shoulder_us - self.pulses.shoulder_us) < SETTLE_US
             and abs(state.elbow_us - self.pulses.elbow_us) < SETTLE_US
@@ -88,6 +89,7 @@ class ApproachBlock(Leaf):
 
     kind = "ApproachBlock"
     Args = ApproachArgs
+    optional_reads = {"pose": "pose"}
     writes = {"block_visible": "bool"}
     capabilities = frozenset({"camera", "drive", "gripper"})
     category = "manipulation"
@@ -144,7 +146,7 @@ class ApproachBlock(Leaf):
         """The blocks in `found` that are not a tower's: the detector's nearest block can change
         during the approach, and a tower by the way to a loose block must not become the target
         (one did, and lost a column: traced). Without a pose there is nothing to judge by."""
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         if pose is None:
             return found
         towers = tower_places(self.ctx)
@@ -173,6 +175,7 @@ class GraspBlock(Leaf):
     kind = "GraspBlock"
     Args = GraspArgs
     reads = {"blocks_stored": "int", "column_counts": "list", "flipper": "str"}
+    optional_reads = {"pose": "pose"}
     writes = {"blocks_stored": "int", "column_counts": "list", "last_release_s": "float"}
     capabilities = frozenset({"arm", "gripper", "hopper"})
     category = "manipulation"
@@ -188,10 +191,10 @@ class GraspBlock(Leaf):
         x, z = pose_target(self.arm, pose)
         p = reach(self.arm, x, z)
         self.target = (p.shoulder_us, p.elbow_us, gripper_us)
-        self.ctx.hal.devices["arm"].command(*self.target)
+        need(self.ctx.devices.arm, "arm").command(*self.target)
 
     def _arrived(self) -> bool:
-        s = self.ctx.hal.devices["arm"].read()
+        s = need(self.ctx.devices.arm, "arm").read()
         return all(
             abs(a - b) < SETTLE_US for a, b in zip((s.shoulder_us, s.elbow_us, s.gripper_us), self.target, strict=True)
         )
@@ -224,7 +227,7 @@ class GraspBlock(Leaf):
 
     def _forget_the_block(self) -> None:
         """It is in the jaws now, not on the floor: out of the block memory (ahead of the base)."""
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         if pose is not None:
             from .perception import block_memory
 
@@ -252,7 +255,7 @@ class SwitchFlipper(Leaf):
         if self.ctx.clock.now() - self.read("last_release_s") < self.args.delay:
             return Status.RUNNING
         side = "B" if self.read("flipper") == "A" else "A"
-        self.ctx.hal.devices["hopper"].set_flipper(side)
+        need(self.ctx.devices.hopper, "hopper").set_flipper(side)
         self.write("flipper", side)
         return Status.SUCCESS
 
@@ -299,16 +302,17 @@ class DeployTower(_ReleaseDrivingOn):
     Args = DeployArgs
     writes = {"blocks_stored": "int", "column_counts": "list", "towers_built": "int"}
     reads = {"towers_built": "int"}
+    optional_reads = {"pose": "pose"}
     capabilities = frozenset({"hopper", "drive"})
     category = "manipulation"
 
     def set_open(self, open_: bool) -> None:
-        self.ctx.hal.devices["hopper"].set_door(open_)
+        need(self.ctx.devices.hopper, "hopper").set_door(open_)
         if open_:
             self.tower_at = self._tower_position()
 
     def _tower_position(self) -> tuple[float, float] | None:
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         hopper = robot_profile(self.ctx).hopper
         if pose is None or hopper is None:
             return None
@@ -322,8 +326,8 @@ class DeployTower(_ReleaseDrivingOn):
             from .perception import robot_map
 
             x, y = self.tower_at
-            heading = self.ctx.blackboard.values["pose"][2]
-            self.ctx.services.setdefault("released_towers", []).append((x, y, heading))  # for ChooseSite's beside_last
+            heading = self.read("pose")[2]
+            self.ctx.world.released_towers.append((x, y, heading))  # for ChooseSite's beside_last
             r = TOWER_HALF_M
             robot_map(self.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
 
@@ -342,10 +346,10 @@ class DriveOverBlock(ApproachBlock):
 
     def start(self) -> None:
         super().start()
-        self.count = self.ctx.hal.devices["channel"].count()
+        self.count = need(self.ctx.devices.channel, "channel").count()
 
     def step(self) -> Status:
-        if self.ctx.hal.devices["channel"].count() > self.count:
+        if need(self.ctx.devices.channel, "channel").count() > self.count:
             stop(self.ctx)
             self.write("blocks_stored", self.read("blocks_stored") + 1)
             return Status.SUCCESS
@@ -370,7 +374,7 @@ class ReleaseChannel(_ReleaseDrivingOn):
     category = "manipulation"
 
     def set_open(self, open_: bool) -> None:
-        self.ctx.hal.devices["channel"].set_rear_wall(open_)
+        need(self.ctx.devices.channel, "channel").set_rear_wall(open_)
 
     def finished(self) -> None:
         self.write("blocks_stored", 0)

@@ -8,6 +8,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..engine.context import need
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
 from .block_memory import CONTACT
 from .control import FollowerParams, PathFollower, Pid, StallDetector, wheel_speeds
@@ -36,7 +37,7 @@ def site(ctx: RunContext) -> tuple[float, float]:
 def tower_places(ctx: RunContext) -> list[tuple[float, float]]:
     """The site and the towers released elsewhere: a block near one is a tower's, never one to
     collect (servoing at a tower knocked a column off: traced)."""
-    return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.services.get("released_towers", []))]
+    return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.world.released_towers)]
 
 
 def near_a_tower(places: list[tuple[float, float]], x: float, y: float, radius: float) -> bool:
@@ -55,10 +56,9 @@ def footprint_cspace(ctx: RunContext, grid) -> CSpace:
 def cspace(ctx: RunContext) -> CSpace:
     """The C-space of the robot's own map (rebuilt when mapping has grown it)."""
     rmap = robot_map(ctx)
-    cached = ctx.services.get("cspace")
+    cached = ctx.world.cspace
     if cached is None or cached.grid is not rmap.grid:
-        cached = footprint_cspace(ctx, rmap.grid)
-        ctx.services["cspace"] = cached
+        cached = ctx.world.cspace = footprint_cspace(ctx, rmap.grid)
     return cached
 
 
@@ -86,15 +86,13 @@ def reachable(ctx: RunContext, pose) -> object:
 
 def drive(ctx: RunContext, forward: float, turn: float) -> None:
     d = robot_profile(ctx).drive
-    ctx.hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
-    ctx.services["commanded_forward"] = forward
-    ctx.services["commanded_turn"] = turn
+    need(ctx.devices.drive, "drive").set_velocity(*wheel_speeds(forward, turn, d.wheel_base, d.wheel_radius))
+    ctx.world.commanded = (forward, turn)
 
 
 def stop(ctx: RunContext) -> None:
-    ctx.hal.devices["drive"].stop()
-    ctx.services["commanded_forward"] = 0.0
-    ctx.services["commanded_turn"] = 0.0
+    need(ctx.devices.drive, "drive").stop()
+    ctx.world.commanded = (0.0, 0.0)
 
 
 @register
@@ -109,7 +107,7 @@ class ChooseExplorationGoal(Leaf):
     def step(self) -> Status:
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
-        previous = self.ctx.services.setdefault("exploration_goals", [])
+        previous = self.ctx.world.exploration_goals
         start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
         goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng, reachable(self.ctx, start))
         if goal is None:
@@ -150,7 +148,7 @@ class ChooseSite(Leaf):
         # the nearest the site, then the nearest the approach heading.
         profile = robot_profile(self.ctx)
         back = -profile.hopper.x if profile.hopper is not None else 0.0
-        released = self.ctx.services.get("released_towers") or []
+        released = self.ctx.world.released_towers
         mask = reachable(self.ctx, pose)
         if self.args.beside_last and released:
             goal = self._beside(space, mask, released[-1], back)
@@ -353,6 +351,7 @@ class DetectCollision(Leaf):
     show no motion); fail otherwise. Writes collision."""
 
     kind = "DetectCollision"
+    optional_reads = {"pose": "pose"}
     writes = {"collision": "bool"}
     capabilities = frozenset({"bumpers", "encoders"})
     category = "control"
@@ -361,23 +360,19 @@ class DetectCollision(Leaf):
         ctx = self.ctx
         bump = ctx.read("bumpers")
         enc = ctx.read("encoders")
-        last = ctx.services.get("collision_encoders")
-        ctx.services["collision_encoders"] = enc
-        stall = ctx.services.setdefault("stall", StallDetector())
+        last = ctx.world.collision_from
+        ctx.world.collision_from = enc
+        if ctx.world.stall is None:
+            ctx.world.stall = StallDetector()
+        stall = ctx.world.stall
         measured = measured_turn = 0.0
         if last is not None and enc.t > last.t:
             profile = robot_profile(ctx)
             dl, dr = wheel_travel(last, enc, profile)
             measured = (dl + dr) / 2 / (enc.t - last.t)
             measured_turn = (dr - dl) / profile.drive.wheel_base / (enc.t - last.t)
-        services = ctx.services
-        stalled = stall.update(
-            enc.t,
-            services.get("commanded_forward", 0.0),
-            measured,
-            services.get("commanded_turn", 0.0),
-            measured_turn,
-        )
+        forward, turn = ctx.world.commanded
+        stalled = stall.update(enc.t, forward, measured, turn, measured_turn)
         hit = bump.any_front or stalled
         if bump.any_front:
             self._remember_contact(bump)
@@ -388,7 +383,7 @@ class DetectCollision(Leaf):
         """What the bumper touched (a loose block too near to see, or a wall's end the camera missed):
         remember it as a contact at the middle of the pressed half, so that replanning goes round it,
         not into it again."""
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         if pose is None:
             return
         half = robot_profile(self.ctx).footprint_side / 2
@@ -412,6 +407,7 @@ class RecoverFromCollision(Leaf):
 
     kind = "RecoverFromCollision"
     Args = RecoverArgs
+    optional_reads = {"pose": "pose"}
     writes = {"collision": "bool"}
     capabilities = frozenset({"drive"})
     category = "control"
@@ -421,7 +417,7 @@ class RecoverFromCollision(Leaf):
         angle = float(self.ctx.rng.uniform(0.6, math.pi))
         sign = 1.0 if self.ctx.rng.random() < 0.5 else -1.0
         back = self.args.back_up
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         if pose is not None and self.ctx.prior_map is not None:
             back, sign = self._room(pose, back, angle, sign)
         self.back_until = now + back / self.args.speed
@@ -453,7 +449,7 @@ class RecoverFromCollision(Leaf):
             drive(self.ctx, 0.0, self.turn)
             return Status.RUNNING
         stop(self.ctx)
-        self.ctx.services.pop("stall", None)
+        self.ctx.world.stall = None
         self.write("collision", False)
         return Status.SUCCESS
 
@@ -584,7 +580,7 @@ class FollowWallMapped(FollowWall):
     def _touches_a_tower(self, x: float, y: float, headings, half: float) -> bool:
         """Whether the footprint's outline at (x, y), at any of `headings`, comes within `half` of a
         released tower's centre (a square's half-side)."""
-        towers = self.ctx.services.get("released_towers")
+        towers = self.ctx.world.released_towers
         if not towers:
             return False
         outline = cspace(self.ctx).without_margin().outline
@@ -597,15 +593,18 @@ class FollowWallMapped(FollowWall):
         return False
 
 
-def block_in_world(ctx: RunContext, pose) -> tuple[float, float]:
-    """Where the block in view (block_bearing, block_distance: from the camera) stands in the world."""
+def block_in_world(ctx: RunContext, pose, bearing: float, distance: float) -> tuple[float, float]:
+    """Where a block seen at `bearing` (rad) and `distance` (m) from the camera stands in the world."""
     camera = robot_profile(ctx).camera
     x, y, th = pose
     cx, cy = x + camera.x * math.cos(th), y + camera.x * math.sin(th)
-    values = ctx.blackboard.values
-    a = th + values["block_bearing"]
-    d = values["block_distance"]
-    return cx + d * math.cos(a), cy + d * math.sin(a)
+    a = th + bearing
+    return cx + distance * math.cos(a), cy + distance * math.sin(a)
+
+
+def block_in_view(leaf: Leaf, pose) -> tuple[float, float]:
+    """Where the block in view stands in the world, from the leaf's block_bearing and block_distance ports."""
+    return block_in_world(leaf.ctx, pose, leaf.read("block_bearing"), leaf.read("block_distance"))
 
 
 class StandoffArgs(LeafArgs):
@@ -628,7 +627,12 @@ class ChooseBlockApproach(Leaf):
         pose = self.read("pose")
         if pose is None:
             return Status.FAILURE
-        best = facing_pose(self.ctx, pose, *block_in_world(self.ctx, pose), self.args.standoff)
+        best = facing_pose(
+            self.ctx,
+            pose,
+            *block_in_view(self, pose),
+            self.args.standoff,
+        )
         if best is None:
             return Status.FAILURE
         self.write("goal", best)
@@ -693,7 +697,7 @@ class ClearWayToBlock(Leaf):
         pose = self.read("pose")
         if pose is None:
             return Status.SUCCESS
-        block = block_in_world(self.ctx, pose)
+        block = block_in_view(self, pose)
         return Status.SUCCESS if way_in_clear(self.ctx, cspace(self.ctx), (pose[0], pose[1]), block) else Status.FAILURE
 
 
@@ -728,10 +732,8 @@ class ChooseRememberedBlock(Leaf):
             return Status.FAILURE
         ctx, a = self.ctx, self.args
         now = ctx.clock.now()
-        fetched = ctx.services["fetched_blocks"] = [
-            f for f in ctx.services.get("fetched_blocks", []) if now - f[2] <= a.retry_after
-        ]
-        failed = [f for f in ctx.services.get("failed_blocks", []) if now - f[2] <= a.retry_after]
+        fetched = ctx.world.fetched_blocks = [f for f in ctx.world.fetched_blocks if now - f[2] <= a.retry_after]
+        failed = [f for f in ctx.world.failed_blocks if now - f[2] <= a.retry_after]
         avoid = [(x, y) for x, y, _ in failed + fetched]
         bounds = ctx.prior_map.bounds
         towers = tower_places(ctx)
@@ -774,7 +776,7 @@ class _BlockInViewCheck(Leaf):
         pose = self.read("pose")
         if pose is None:
             return Status.SUCCESS
-        return Status.SUCCESS if self.keep(*block_in_world(self.ctx, pose)) else Status.FAILURE
+        return Status.SUCCESS if self.keep(*block_in_view(self, pose)) else Status.FAILURE
 
 
 @register
@@ -806,8 +808,8 @@ class GiveUpBlock(Leaf):
     def step(self) -> Status:
         pose = self.read("pose")
         if pose is not None and self.read("block_distance") is not None:
-            bx, by = block_in_world(self.ctx, pose)
-            self.ctx.services.setdefault("failed_blocks", []).append((bx, by, self.ctx.clock.now()))
+            bx, by = block_in_view(self, pose)
+            self.ctx.world.failed_blocks.append((bx, by, self.ctx.clock.now()))
         return Status.SUCCESS
 
 
@@ -824,7 +826,7 @@ class BlockNotGivenUp(_BlockInViewCheck):
         now, a = self.ctx.clock.now(), self.args
         failed = sum(
             1
-            for fx, fy, t in self.ctx.services.get("failed_blocks", [])
+            for fx, fy, t in self.ctx.world.failed_blocks
             if now - t <= a.forget_after and math.hypot(fx - x, fy - y) <= a.near
         )
         return failed < a.failures

@@ -1,5 +1,5 @@
 """Leaves for perception and localization: thin wrappers over the vision, localization and
-mapping skills. The filter and the robot's map live in `ctx.services`, shared by these leaves."""
+mapping skills. The filter and the robot's map live in the run's world model (`ctx.world`)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from typing import Literal
 
 import numpy as np
 
+from ..common.messages import pose_in_frame
 from ..engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
-from ..engine.trace import pose_in_frame
 from ..maps.grid import OccupancyGrid
 from .block_memory import BlockMemory
 from .localization import LocalizationParams, ParticleFilter
@@ -19,8 +19,8 @@ from .vision import detect_blocks, extract_fiducials
 
 
 def robot_profile(ctx: RunContext):
-    """The mission's robot profile (the engine puts it in the run's services)."""
-    profile = ctx.services.get("profile")
+    """The mission's robot profile."""
+    profile = ctx.profile
     if profile is None:
         raise RuntimeError("no robot profile in this run")
     return profile
@@ -28,16 +28,18 @@ def robot_profile(ctx: RunContext):
 
 def robot_map(ctx: RunContext) -> RobotMap:
     """The robot's own map: the prior map, grown by what mapping adds."""
-    if "robot_map" not in ctx.services:
+    if ctx.world.robot_map is None:
         if ctx.prior_map is None:
             raise RuntimeError("this run has no prior map (give the HAL a map)")
-        ctx.services["robot_map"] = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))
-    return ctx.services["robot_map"]
+        ctx.world.robot_map = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))
+    return ctx.world.robot_map
 
 
 def block_memory(ctx: RunContext) -> BlockMemory:
     """Where blocks have been seen (DetectBlocks keeps it; planning can route round it)."""
-    return ctx.services.setdefault("block_memory", BlockMemory())
+    if ctx.world.blocks is None:
+        ctx.world.blocks = BlockMemory()
+    return ctx.world.blocks
 
 
 class DetectArgs(LeafArgs):
@@ -59,6 +61,7 @@ class DetectBlocks(Leaf):
         "block_distance": "float",
         "blocks_in_view": "int",
     }
+    optional_reads = {"pose": "pose"}
     capabilities = frozenset({"camera"})
     category = "perception"
 
@@ -82,11 +85,11 @@ class DetectBlocks(Leaf):
         return Status.SUCCESS
 
     def read_visible(self) -> bool:
-        return bool(self._values[self.keys["block_visible"]])
+        return bool(self.read("block_visible"))
 
     def _remember(self, found, spec) -> None:
         """Put what is seen into the block memory, in the world frame (when the pose is known)."""
-        pose = self.ctx.blackboard.values.get("pose")
+        pose = self.read("pose")
         if pose is None:
             return
         x, y, th = pose
@@ -127,6 +130,7 @@ class Localize(Leaf):
         "localization_lost_s": "float",
         "unmapped_obstacle": "bool",
     }
+    optional_reads = {"tick": "int"}
     capabilities = frozenset({"encoders", "sonars"})
     category = "perception"
 
@@ -135,7 +139,7 @@ class Localize(Leaf):
 
     def filter(self) -> ParticleFilter:
         ctx = self.ctx
-        pf = ctx.services.get("filter")
+        pf = ctx.world.filter
         if pf is None:
             a = self.args
             params = LocalizationParams(
@@ -153,8 +157,8 @@ class Localize(Leaf):
                 pf.reset_at((start.x, start.y, start.theta))
             else:
                 pf.reset_uniform()
-            ctx.services["filter"] = pf
-            ctx.services["lost_since"] = None
+            ctx.world.filter = pf
+            ctx.world.lost_since = None
         pf.grid = robot_map(ctx).walls_grid()  # the map may have grown (but not by towers: no sensor sees one)
         return pf
 
@@ -163,28 +167,28 @@ class Localize(Leaf):
         profile = robot_profile(ctx)
         pf = self.filter()
         enc = ctx.read("encoders")
-        last = ctx.services.get("last_encoders")
-        ctx.services["last_encoders"] = enc
+        last = ctx.world.odometry_from
+        ctx.world.odometry_from = enc
         if last is not None:
             pf.predict(*wheel_travel(last, enc, profile), profile.drive.wheel_base)
-        frame = ctx.read("camera") if self.args.use_fiducials and "camera" in ctx.hal.devices else None
+        frame = ctx.read("camera") if self.args.use_fiducials and ctx.devices.camera is not None else None
         if frame is not None and frame.depth is not None:
-            ctx.services["last_frame"] = frame  # for the mapper, if these readings show a new wall
+            ctx.world.depth_frame = frame  # for the mapper, if these readings show a new wall
         beams = observation_beams(ctx.read("sonars"), frame, profile, self.args.use_fiducials)
         t = ctx.clock.now()
         result = pf.update(beams, t)
         pose, cov = pf.estimate()
         lost = pf.is_lost(t)
-        since = ctx.services.get("lost_since")
+        since = ctx.world.lost_since
         since = (t if since is None else since) if lost else None
-        ctx.services["lost_since"] = since
+        ctx.world.lost_since = since
         self.write("pose", [float(v) for v in pose])
         self.write("pose_cov", [[round(float(v), 6) for v in row] for row in cov])
         self.write("lost", lost)
         self.write("localization_lost_s", 0.0 if since is None else t - since)
         self.write("unmapped_obstacle", result.unmapped)
         if result.unmapped:
-            ctx.services["unmapped_pose"] = pose
+            ctx.world.unmapped_pose = pose
         if result.relocalized and ctx.trace is not None:
             where = f"{pose[0]:.2f}, {pose[1]:.2f}"
             ctx.trace.log(t, "warning", f"relocalized: a global check found the robot at {where}", self.name)
@@ -199,7 +203,7 @@ class Localize(Leaf):
             self._pose_channel = trace.channel("/localization/pose", "foxglove.PoseInFrame")
             self._particles_channel = trace.channel("/localization/particles", "shelterbot.Particles")
         self._pose_channel.write(t, pose_in_frame(t, float(pose[0]), float(pose[1]), float(pose[2])))
-        tick = self._values.get("tick", 0)
+        tick = self.read("tick") or 0
         if tick % 5 == 0:
             self._particles_channel.write(t, {"particles": pf.thinned(100)})
 
@@ -222,7 +226,7 @@ class ResetLocalization(Leaf):
     category = "perception"
 
     def step(self) -> Status:
-        pf = self.ctx.services.get("filter")
+        pf = self.ctx.world.filter
         if pf is not None:
             if self.args.around_estimate:
                 pf.respread(self.args.spread, self.args.spread, self.args.keep)
@@ -256,7 +260,7 @@ class MapUnknownObstacles(Leaf):
     def step(self) -> Status:
         if not self.read("unmapped_obstacle") or not self._settled():
             return Status.FAILURE
-        frame = self.ctx.services.get("last_frame") or self.ctx.read("camera")
+        frame = self.ctx.world.depth_frame or self.ctx.read("camera")
         pose = self.read("pose")
         if frame is None or frame.depth is None or pose is None:
             return Status.FAILURE

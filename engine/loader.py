@@ -17,9 +17,10 @@ from typing import Any
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from ..common.errors import Diagnostic, Location, UserError, did_you_mean
+from ..common.yamlsrc import LList, LMap, key_loc_of, load_yaml_file, loc_of, location_of_path, validation_diagnostics
 from ..hal.profiles import RobotProfile, load_profile
 from .blackboard import BUILTIN_KEYS, KeyDecl, readable_as, type_accepts, writable_as
-from .errors import Diagnostic, Location, UserError, did_you_mean
 from .expressions import Expression, ExpressionError, compile_expression
 from .model import (
     COMPOSITES,
@@ -34,7 +35,6 @@ from .model import (
     SubtreeSpec,
 )
 from .registry import Leaf, leaves
-from .yamlsrc import LList, LMap, key_loc_of, load_yaml_file, loc_of, location_of_path, validation_diagnostics
 
 _SUBST_RE = re.compile(r"\$\{\s*(params|args)\.([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 _FIELD_NAMES = sorted(
@@ -599,19 +599,29 @@ class _Loader:
             self.leaf_arg_errors(kind, cls, args_raw, exc, loc)
             args, ok = None, False
         ports = {**cls.reads, **cls.writes}
+        optional = {p: t for p, t in cls.optional_reads.items() if p not in ports}
         if not isinstance(remap, dict):
             self.error(loc, "bad-value", f"leaf '{kind}': remap must map port names to blackboard keys")
             remap, ok = {}, False
         for port in remap:
-            if port not in ports:
+            if port not in ports and port not in optional:
                 self.error(
                     key_loc_of(remap, port, loc),
                     "unknown-port",
                     f"leaf '{kind}' has no port '{port}'",
-                    did_you_mean(port, ports) or f"ports: {', '.join(ports) or 'none'}",
+                    did_you_mean(port, {**ports, **optional}) or f"ports: {', '.join({**ports, **optional}) or 'none'}",
                 )
                 ok = False
         keys = {port: scope.remap(str(remap.get(port, port))) for port in ports}
+        for port, wanted in optional.items():  # bound when declared, and then read as declared
+            key = scope.remap(str(remap.get(port, port)))
+            decl = self.keys.get(key)
+            if decl is None:
+                continue
+            keys[port] = key
+            if not readable_as(decl.type, wanted):
+                self.error(loc, "key-type", f"leaf '{kind}' reads '{key}' as {wanted}, but it is declared {decl.type}")
+                ok = False
         for port, key in keys.items():
             decl = self.keys.get(key)
             if decl is None:

@@ -3,24 +3,21 @@ it reads and writes, and the robot capabilities it needs."""
 
 from __future__ import annotations
 
-import importlib
-import logging
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import py_trees
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..hal.freshness import HalFault
+from .context import RunContext
 
 if TYPE_CHECKING:
-    from .blackboard import Blackboard
+    pass
 
 Status = py_trees.common.Status
-log = logging.getLogger("shelterbot")
-_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARNING, "error": logging.ERROR}
 
 
 class LeafArgs(BaseModel):
@@ -39,55 +36,21 @@ def arg(default: Any = ..., *, unit: str | None = None, description: str = "", *
     return Field(default, description=description, json_schema_extra=extra, **constraints)
 
 
-@dataclass
-class RunContext:
-    """What leaves may use while they run: the blackboard, the HAL and its clock, the trace, the RNG."""
-
-    blackboard: Blackboard
-    clock: Any
-    hal: Any = None
-    trace: Any = None
-    rng: Any = None
-    params: dict[str, Any] = field(default_factory=dict)
-    prior_map: Any = None  # the map the robot is given (no hidden walls, no blocks)
-    services: dict[str, Any] = field(default_factory=dict)  # state leaves share: the filter, the robot's map
-
-    def read(self, device: str) -> Any:
-        """A device's reading, taken once per tick and shared by every leaf that asks this tick."""
-        now = self.clock.now()
-        cached = self.services.get(("reading", device))
-        if cached is not None and cached[0] == now:
-            return cached[1]
-        dev = self.hal.devices.get(device) if self.hal is not None else None
-        if dev is None:
-            raise RuntimeError(f"the HAL has no '{device}' device")
-        value = dev.read()
-        self.services[("reading", device)] = (now, value)
-        return value
-
-    def log(self, level: str, text: str, node: str = "") -> None:
-        t = self.clock.now()
-        log.log(_LEVELS.get(level, logging.INFO), "%8.2f s  %s", t, text)
-        if self.trace is not None:
-            self.trace.log(t, level, text, node)
-
-    def leaf_error(self, node: py_trees.behaviour.Behaviour, exc: BaseException) -> None:
-        """A leaf raised: it fails, the error goes into the trace, and the tree carries on."""
-        self.log("error", f"{node.name}: {type(exc).__name__}: {exc}", node.name)
-
-
 class Leaf(py_trees.behaviour.Behaviour):
     """Base of every registered leaf.
 
-    Subclasses set `kind`, `Args`, `reads`/`writes` ({port: type}) and `capabilities`, and override
+    Subclasses set `kind`, `Args`, `reads`/`writes` ({port: type}), `optional_reads` (ports read as
+    None when the mission declares no key for them) and `capabilities`, and override
     `start` (entering RUNNING), `step` (every tick) and `halt` (left early or finished). An
     exception in any of them makes the leaf fail, and is logged to the trace, instead of crashing.
     Leaves must not touch the HAL in `__init__`: trees are also built just to render them.
+    A leaf reaches the blackboard only through `read` and `write` of its declared ports.
     """
 
     kind: ClassVar[str] = ""
     Args: ClassVar[type[LeafArgs]] = NoArgs
     reads: ClassVar[Mapping[str, str]] = {}
+    optional_reads: ClassVar[Mapping[str, str]] = {}
     writes: ClassVar[Mapping[str, str]] = {}
     capabilities: ClassVar[frozenset[str]] = frozenset()
     shorthand: ClassVar[str | None] = None  # the argument a bare scalar value sets
@@ -102,6 +65,10 @@ class Leaf(py_trees.behaviour.Behaviour):
         self._failed_start = False
 
     def read(self, port: str) -> Any:
+        """The value of the key bound to `port` (None for an optional port the mission left unbound)."""
+        key = self.keys.get(port)
+        if key is None and port in self.optional_reads:
+            return None
         return self._values[self.keys[port]]
 
     def write(self, port: str, value: Any) -> None:
@@ -147,7 +114,7 @@ class Leaf(py_trees.behaviour.Behaviour):
 _LEAVES: dict[str, type[Leaf]] = {}
 _LOADED = False
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-_BEHAVIOUR_MODULES = ("shelterbot.engine.builtins", "shelterbot.behaviours")
+LEAF_PACKAGES = "shelterbot.leaves"  # the entry-point group through which packages add leaves
 
 
 def register(cls: type[Leaf]) -> type[Leaf]:
@@ -161,12 +128,18 @@ def register(cls: type[Leaf]) -> type[Leaf]:
 
 
 def leaves() -> dict[str, type[Leaf]]:
-    """Every registered leaf, importing the behaviour packages on first use."""
+    """Every registered leaf: the engine's built-ins, then the packages of the `shelterbot.leaves`
+    entry-point group (this project's `behaviours`, and any other installed), loaded on first use."""
     global _LOADED
     if not _LOADED:
         _LOADED = True
-        for module in _BEHAVIOUR_MODULES:
-            importlib.import_module(module)
+        from . import builtins  # noqa: F401  (registers the built-in leaves)
+
+        found = sorted(entry_points(group=LEAF_PACKAGES), key=lambda e: e.name)
+        if not any(e.value == "shelterbot.behaviours" for e in found):
+            raise RuntimeError("shelterbot's leaves are not registered: reinstall it (pip install -e .)")
+        for entry in found:
+            entry.load()
     return _LEAVES
 
 
@@ -197,6 +170,7 @@ def describe(cls: type[Leaf]) -> dict[str, Any]:
         "doc": (cls.__doc__ or "").strip(),
         "args": args,
         "reads": dict(cls.reads),
+        "optional_reads": dict(cls.optional_reads),
         "writes": dict(cls.writes),
         "capabilities": sorted(cls.capabilities),
     }

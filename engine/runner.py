@@ -17,8 +17,9 @@ from ..hal.base import Hal
 from ..hal.freshness import HalFault
 from .blackboard import Blackboard
 from .builder import BuiltTree, build_tree
+from .context import Devices, RunContext, WorldModel
 from .loader import Mission
-from .registry import RunContext, Status
+from .registry import Status
 from .trace import Trace
 
 
@@ -69,6 +70,7 @@ class Engine:
         self.built: BuiltTree | None = None
         self.board: Blackboard | None = None
         self.ctx: RunContext | None = None
+        self.devices = Devices.of(hal.devices)
 
     def request_stop(self, reason: str = "stop requested") -> None:
         """Ask the loop to stop after the current tick (safe to call from a signal handler)."""
@@ -95,10 +97,19 @@ class Engine:
             decl = self.board.decls.get(key)
             if decl is not None and not decl.builtin:
                 self.board.set(key, value)
-        services = self.ctx.services if self.ctx is not None else {}  # the filter and map outlive a switch
-        services["profile"] = mission.robot
+        world = self.ctx.world if self.ctx is not None else WorldModel()  # the filter and map outlive a switch
+        readings = self.ctx._readings if self.ctx is not None else {}  # so does this tick's reading cache
         self.ctx = RunContext(
-            self.board, self.hal.clock, self.hal, self.trace, self.rng, mission.params, self.prior_map, services
+            self.board,
+            self.hal.clock,
+            profile=mission.robot,
+            devices=self.devices,
+            world=world,
+            trace=self.trace,
+            rng=self.rng,
+            params=mission.params,
+            prior_map=self.prior_map,
+            _readings=readings,
         )
         self.built = build_tree(mission.tree, self.ctx)
         self.built.root.setup_with_descendants()

@@ -23,6 +23,7 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from ..common.messages import foxglove_pose, pose_in_frame, stamp  # noqa: F401  (re-exported)
 from .builder import BuiltTree
 from .registry import Status
 
@@ -49,26 +50,6 @@ FOXGLOVE_LOG_SCHEMA = {
         "line": {"type": "integer"},
     },
 }
-
-
-def stamp(t: float) -> dict[str, int]:
-    """A Foxglove `time` from seconds."""
-    sec = math.floor(t)
-    return {"sec": int(sec), "nsec": int((t - sec) * 1e9)}
-
-
-def foxglove_pose(x: float, y: float, z: float = 0.0, theta: float = 0.0) -> dict[str, Any]:
-    """A Foxglove `Pose`: a position and a yaw about z, as a quaternion."""
-    half = theta / 2
-    return {
-        "position": {"x": x, "y": y, "z": z},
-        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
-    }
-
-
-def pose_in_frame(t: float, x: float, y: float, theta: float) -> dict[str, Any]:
-    """A `foxglove.PoseInFrame` message in the map frame."""
-    return {"timestamp": stamp(t), "frame_id": "map", "pose": foxglove_pose(x, y, 0.0, theta)}
 
 
 def _jsonable(value: Any) -> Any:

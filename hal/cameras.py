@@ -22,7 +22,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from .interfaces import CameraFrame
 from .profiles import CameraSpec, RobotProfile
 from .recording import decode_jpeg_image

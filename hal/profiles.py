@@ -9,8 +9,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..engine.errors import Location, UserError, did_you_mean
-from ..engine.yamlsrc import load_yaml_file, validation_diagnostics
+from ..common.errors import Location, UserError, did_you_mean
+from ..common.yamlsrc import load_yaml_file, validation_diagnostics
 from ..maps.model import BLOCK_SIZE_M
 
 CAPABILITIES = (

@@ -16,7 +16,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..engine.trace import stamp
+from ..common.messages import stamp
 from .base import Hal
 
 COMPRESSED_IMAGE_SCHEMA = {

@@ -15,7 +15,7 @@ import bisect
 import math
 from typing import Any
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from ..engine.trace import TraceData
 from .base import Hal
 from .clock import SimClock

@@ -19,7 +19,7 @@ from urllib.parse import parse_qs, urlsplit
 
 import serial
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from .base import Hal
 from .clock import WallClock
 from .freshness import FreshnessWatch, HalFault, guard_reads
@@ -83,6 +83,7 @@ class BoardLink:
         self.clock = clock
         self.freshness = FreshnessWatch(max_age_s, f"the board on {address.port}")
         self.bad_ack: str | None = None
+        self._report_since_reconnect = True
         self.bytes_in = 0
         self._port: serial.Serial | None = None
         self._lock = threading.Lock()
@@ -156,6 +157,7 @@ class BoardLink:
                 return False
 
     def _lost(self) -> None:
+        self._report_since_reconnect = False  # whatever comes after this must be a new report
         if self._port is not None:
             try:
                 self._port.close()
@@ -183,6 +185,7 @@ class BoardLink:
             for kind, _seq, message in self.decoder.feed(data):
                 if kind == Msg.SENSORS:
                     self.latest, self.latest_t = message, t
+                    self._report_since_reconnect = True
                     self.reports += 1
                     self.freshness.seen(REPORTS, t, message.board_ms / 1000)
                 elif kind == Msg.HELLO_ACK:
@@ -250,10 +253,15 @@ class BoardLink:
         return found
 
     def waiting(self) -> str | None:
-        if self.fault is None and self._port is None:
-            return (
-                f"the board on {self.address.port} is unplugged: reopening it for up to {self.address.reconnect_s:g} s"
-            )
+        """Why the run must wait for the board: its port is being reopened, or it is reopened and its
+        first report since has not come (the freshness bound limits that wait); None otherwise."""
+        if self.fault is not None:
+            return None
+        port = self.address.port
+        if self._port is None:
+            return f"the board on {port} is unplugged: reopening it for up to {self.address.reconnect_s:g} s"
+        if not self._report_since_reconnect:
+            return f"the board on {port} is back: waiting for its first report"
         return None
 
     def close(self) -> None:

@@ -7,8 +7,8 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from ..engine.errors import Diagnostic, Location, UserError
-from ..engine.yamlsrc import load_yaml_file, validation_diagnostics
+from ..common.errors import Diagnostic, Location, UserError
+from ..common.yamlsrc import load_yaml_file, validation_diagnostics
 from .model import ArenaMap
 
 

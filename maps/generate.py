@@ -14,6 +14,7 @@ import math
 import cv2
 import numpy as np
 
+from .cspace import CSpace, deploy_stops, in_mask, reachable_cells
 from .grid import OccupancyGrid
 from .model import COLOURS, ArenaMap, Block, Bounds, Fiducial, Pose, Site
 
@@ -68,7 +69,6 @@ def reach_report(arena: ArenaMap, footprint_side: float = 0.378, hopper_offset: 
     Reachable means by the planner's own motion model (the BFS fallback's: drive along a heading,
     turn on the spot where the square footprint, grown by the planner's margin, fits through the
     turn), so an accepted arena is one the robot's planner can solve, not one a disc could."""
-    from ..behaviours.planning import CSpace, deploy_stops, in_mask, reachable_cells
 
     grid = OccupancyGrid.from_map(arena, include_hidden=True)
     space = CSpace(grid, footprint_side)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from .arena_yaml import load_arena_yaml
 from .legacy import load_challenge_map, load_maze_map
 from .model import ArenaMap

@@ -22,8 +22,8 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from ..engine.errors import Diagnostic, Location, UserError
-from ..engine.yamlsrc import read_text
+from ..common.errors import Diagnostic, Location, UserError
+from ..common.yamlsrc import read_text
 from .model import COLOURS, ArenaMap, Block, Bounds, Fiducial, Pose, Site
 
 MAX_MAP_BYTES = 8 * 1024 * 1024

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..engine.errors import UserError, did_you_mean
+from ..common.errors import UserError, did_you_mean
 
 
 class Faults(BaseModel):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..engine.trace import foxglove_pose, pose_in_frame, stamp
+from ..common.messages import foxglove_pose, pose_in_frame, stamp
 from ..maps.model import BLOCK_SIZE_M
 from .camera import COLOURS_RGB
 from .world import SimWorld

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from shelterbot.engine.errors import UserError
+from shelterbot.common.errors import UserError
 from shelterbot.engine.expressions import ExpressionError, compile_expression
 from shelterbot.engine.loader import load_mission
 from shelterbot.maps.io import load_map

@@ -121,7 +121,7 @@ tree:
 
 
 def test_an_arm_leaf_does_not_validate_for_the_drive_over_robot(tmp_path):
-    from shelterbot.engine.errors import UserError
+    from shelterbot.common.errors import UserError
 
     mission = tmp_path / "grasp.yaml"
     mission.write_text("mission: m\nrobot: drive_over\ntree:\n  MoveArm: {pose: ready}\n")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shelterbot.engine.errors import UserError
+from shelterbot.common.errors import UserError
 from shelterbot.maps.arena_yaml import arena_to_yaml, load_arena_yaml
 from shelterbot.maps.generate import generate_arena, reach_report
 from shelterbot.maps.grid import OccupancyGrid

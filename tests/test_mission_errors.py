@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from shelterbot.engine.errors import UserError
+from shelterbot.common.errors import UserError
 from shelterbot.engine.loader import load_mission
 from shelterbot.tools.cli import app
 

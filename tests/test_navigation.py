@@ -163,8 +163,8 @@ def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_
     gaps = []
 
     def tick(engine):
-        if "released_towers" not in engine.ctx.services:  # as DeployTower leaves it
-            engine.ctx.services["released_towers"] = [(tx, ty, 0.0)]
+        if not engine.ctx.world.released_towers:  # as DeployTower leaves it
+            engine.ctx.world.released_towers.append((tx, ty, 0.0))
             r = TOWER_HALF_M
             robot_map(engine.ctx).add_obstacle([(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)])
         x, y, th = world.pose
@@ -272,11 +272,11 @@ def test_loose_blocks_round_the_goal_do_not_make_the_planner_drive_through_a_con
     from shelterbot.behaviours.navigation import cspace_with_blocks
     from shelterbot.behaviours.perception import block_memory
     from shelterbot.engine.blackboard import Blackboard
-    from shelterbot.engine.registry import RunContext
+    from shelterbot.engine.context import Devices, RunContext
 
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4.0, ymax=3.0), start=Pose(x=0.6, y=1.5, theta=0.0))
     hal = make_sim_hal(arena, RSS, 0)
-    ctx = RunContext(Blackboard([]), hal.clock, hal, prior_map=arena.prior(), services={"profile": RSS})
+    ctx = RunContext(Blackboard([]), hal.clock, RSS, Devices.of(hal.devices), prior_map=arena.prior())
     start, goal = (0.6, 1.5, 0.0), (3.2, 1.5, 0.0)
     round_goal = [(3.2, 1.75, "red"), (3.45, 1.5, "green"), (3.2, 1.25, "blue")]
     block_memory(ctx).observe(start, [*round_goal, (1.9, 1.5, CONTACT)], 0.0, 0.0)

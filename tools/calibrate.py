@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 import yaml
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from ..hal.profiles import RobotProfile, load_profile
 
 Ask = Callable[[str], str]

@@ -15,7 +15,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..engine.errors import UserError, format_diagnostics
+from ..common.errors import UserError, format_diagnostics
 from .cli_robot import register as register_robot_commands
 from .cli_support import fail, make_backend
 from .cli_trace import trace_app
@@ -123,6 +123,8 @@ def skills(
         extra = []
         if e["reads"]:
             extra.append("reads " + ", ".join(f"{k}:{v}" for k, v in e["reads"].items()))
+        if e["optional_reads"]:
+            extra.append("reads if declared " + ", ".join(f"{k}:{v}" for k, v in e["optional_reads"].items()))
         if e["writes"]:
             extra.append("writes " + ", ".join(f"{k}:{v}" for k, v in e["writes"].items()))
         if e["capabilities"]:

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from .cli_support import fail, make_backend
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import typer
 
-from ..engine.errors import UserError, format_diagnostics
+from ..common.errors import UserError, format_diagnostics
 
 
 def fail(exc: UserError, code: int = 2) -> typer.Exit:

@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.tree import Tree
 
-from ..engine.errors import UserError
+from ..common.errors import UserError
 from .cli_support import fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)

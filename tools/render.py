@@ -7,9 +7,9 @@ from pathlib import Path
 
 import py_trees
 
+from ..common.errors import UserError
 from ..engine.blackboard import Blackboard
 from ..engine.builder import build_tree
-from ..engine.errors import UserError
 from ..engine.expressions import Expression
 from ..engine.loader import Mission, NodeSpec
 from ..engine.registry import RunContext
