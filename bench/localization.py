@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
-from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
-from shelterbot.behaviours.sensing import observation_beams, wheel_travel
+from shelterbot.behaviours.skills.localization import LocalizationParams, ParticleFilter
+from shelterbot.behaviours.skills.sensing import observation_beams, wheel_travel
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena

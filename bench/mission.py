@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shelterbot.behaviours.planning import CSpace, grid_optimal_length
+from shelterbot.behaviours.skills.planning import CSpace, grid_optimal_length
 from shelterbot.hal.profiles import load_profile
 from shelterbot.maps.generate import generate_arena
 from shelterbot.maps.grid import OccupancyGrid

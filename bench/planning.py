@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
-from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
-from shelterbot.behaviours.planning import CSpace, PlannerConfig, free_cells, grid_optimal_length, plan
-from shelterbot.behaviours.sensing import observation_beams, wheel_travel
+from shelterbot.behaviours.skills.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.skills.localization import LocalizationParams, ParticleFilter
+from shelterbot.behaviours.skills.planning import CSpace, PlannerConfig, free_cells, grid_optimal_length, plan
+from shelterbot.behaviours.skills.sensing import observation_beams, wheel_travel
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena

@@ -11,10 +11,10 @@ from typing import TYPE_CHECKING, Any, TypeVar
 if TYPE_CHECKING:  # annotations only: the engine never imports the skills it holds
     import numpy as np
 
-    from ..behaviours.block_memory import BlockMemory
-    from ..behaviours.control import StallDetector
-    from ..behaviours.localization import ParticleFilter
-    from ..behaviours.mapping import RobotMap
+    from ..behaviours.skills.block_memory import BlockMemory
+    from ..behaviours.skills.control import StallDetector
+    from ..behaviours.skills.localization import ParticleFilter
+    from ..behaviours.skills.mapping import RobotMap
     from ..hal.interfaces import (
         Arm,
         Bumpers,

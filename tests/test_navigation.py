@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shelterbot.behaviours.block_memory import CONTACT, CONTACT_MEMORY_S, BlockMemory
-from shelterbot.behaviours.control import FollowerParams, PathFollower, Pid, wheel_speeds
-from shelterbot.behaviours.navigation import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace
-from shelterbot.behaviours.perception import robot_map
-from shelterbot.behaviours.planning import CSpace, PlannerConfig, plan
+from shelterbot.behaviours.leaves.access import robot_map
+from shelterbot.behaviours.leaves.places import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace
+from shelterbot.behaviours.skills.block_memory import CONTACT, CONTACT_MEMORY_S, BlockMemory
+from shelterbot.behaviours.skills.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.skills.planning import CSpace, PlannerConfig, plan
 from shelterbot.engine.loader import load_mission
 from shelterbot.engine.runner import Engine
 from shelterbot.hal.profiles import load_profile
@@ -240,7 +240,7 @@ def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_pa
     """No sonar sees a tower, so a tower standing by a wall is in the reflexive follower's way; the
     map-informed one has it in the robot's map (DeployTower puts it there) and treats it as a wall
     ahead (a localized robot following a wall drove into its own: traced)."""
-    from shelterbot.behaviours.perception import robot_map
+    from shelterbot.behaviours.leaves.access import robot_map
 
     mission = _wall_mission(tmp_path, variant, 60)
     arena = WALL_ROOM
@@ -269,8 +269,8 @@ def test_loose_blocks_round_the_goal_do_not_make_the_planner_drive_through_a_con
     """Blocks lying round the site make its approach pose collide, and planning round all remembered
     blocks then fell back to a plan through every one of them: arena 1015 bumped the same block on
     the way 40 times in 250 s. The blocks round the goal are left out; the one on the way is not."""
-    from shelterbot.behaviours.navigation import cspace_with_blocks
-    from shelterbot.behaviours.perception import block_memory
+    from shelterbot.behaviours.leaves.access import block_memory
+    from shelterbot.behaviours.leaves.places import cspace_with_blocks
     from shelterbot.engine.blackboard import Blackboard
     from shelterbot.engine.context import Devices, RunContext
 

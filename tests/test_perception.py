@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shelterbot.behaviours.localization import LocalizationParams, ParticleFilter
-from shelterbot.behaviours.mapping import RobotMap, fit_segments
-from shelterbot.behaviours.sensing import observation_beams
-from shelterbot.behaviours.vision import detect_blocks, extract_fiducials, wall_distances
+from shelterbot.behaviours.skills.localization import LocalizationParams, ParticleFilter
+from shelterbot.behaviours.skills.mapping import RobotMap, fit_segments
+from shelterbot.behaviours.skills.sensing import observation_beams
+from shelterbot.behaviours.skills.vision import detect_blocks, extract_fiducials, wall_distances
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.grid import OccupancyGrid
@@ -112,7 +112,7 @@ def test_tracking_stays_within_bounds_on_a_tour():
 
 
 def test_the_filter_recovers_after_a_kidnap_once_reset():
-    from shelterbot.behaviours.sensing import wheel_travel
+    from shelterbot.behaviours.skills.sensing import wheel_travel
     from shelterbot.sim.faults import Faults
     from shelterbot.sim.tour import ScriptedTour
 
@@ -215,7 +215,7 @@ def test_a_mission_localizes_and_detects_blocks_in_the_simulator(tmp_path):
 def _kidnapped_tour(params: LocalizationParams, ticks: int, kidnap_at_s: float = 5.0):
     """The bundled arena's scripted tour with a kidnap, the filter following from the start pose and
     left to itself: its position error at each tick, and the filter."""
-    from shelterbot.behaviours.sensing import wheel_travel
+    from shelterbot.behaviours.skills.sensing import wheel_travel
     from shelterbot.sim.faults import Faults
     from shelterbot.sim.tour import ScriptedTour
 
@@ -280,7 +280,7 @@ def test_a_reset_round_a_pose_after_a_global_reset_gives_the_normal_particle_cou
 
 def _drive_straight(hal, pf, speed_m_s: float, ticks: int):
     """Drive the simulated robot straight at 10 Hz, the filter following: each tick's update result."""
-    from shelterbot.behaviours.sensing import wheel_travel
+    from shelterbot.behaviours.skills.sensing import wheel_travel
 
     last = hal.devices["encoders"].read()
     wheel = speed_m_s / RSS.drive.wheel_radius

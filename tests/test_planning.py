@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shelterbot.behaviours.planning import (
+from shelterbot.behaviours.skills.planning import (
     CSpace,
     PlannerConfig,
     construction_site,

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from shelterbot.behaviours.arm import reach
+from shelterbot.behaviours.skills.arm import reach
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose, Site

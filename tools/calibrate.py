@@ -71,7 +71,7 @@ def _sample_sonars(hal: Any, names: tuple[str, ...], samples: int) -> list[float
 
 def _drive_back(hal: Any, profile: RobotProfile, distance: float) -> None:
     """Reverse straight by `distance` metres, measured on the encoders."""
-    from ..behaviours.sensing import wheel_travel
+    from ..behaviours.skills.sensing import wheel_travel
 
     start = hal.devices["encoders"].read()
     speed = -0.1 / profile.drive.wheel_radius
@@ -186,7 +186,7 @@ def load_samples(folder: Path) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]
 def calibrate_vision_from_samples(
     profile: RobotProfile, samples: list[tuple[np.ndarray, dict[str, np.ndarray]]], say: Say
 ) -> RobotProfile:
-    from ..behaviours.vision import colour_masks
+    from ..behaviours.skills.vision import colour_masks
 
     vision = profile.vision
     k = vision.blur_kernel | 1

@@ -20,8 +20,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..behaviours.localization import LocalizationParams, ParticleFilter
-from ..behaviours.sensing import observation_beams, wheel_travel
+from ..behaviours.skills.localization import LocalizationParams, ParticleFilter
+from ..behaviours.skills.sensing import observation_beams, wheel_travel
 from ..maps.grid import OccupancyGrid
 
 KEYS = {"w": (1, 0), "s": (-1, 0), "a": (0, 1), "d": (0, -1), " ": (0, 0)}

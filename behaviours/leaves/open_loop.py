@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..engine.context import need
-from ..engine.registry import Leaf, LeafArgs, Status, arg, register
-from .perception import robot_profile
+from ...engine.context import need
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from .access import robot_profile
 
 
 class DriveArgs(LeafArgs):

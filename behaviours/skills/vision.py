@@ -22,8 +22,8 @@ import cv2
 import numba
 import numpy as np
 
-from ..hal.camera_model import horizon_row, pixel_rays
-from ..hal.profiles import CameraSpec, VisionSpec
+from ...hal.camera_model import horizon_row, pixel_rays
+from ...hal.profiles import CameraSpec, VisionSpec
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,14 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from ..engine.context import need
-from ..engine.registry import Leaf, LeafArgs, Status, arg, register
-from .arm import reach
-from .control import Pid
-from .navigation import TOWER_HALF_M, drive, near_a_tower, stop, tower_places
-from .perception import robot_profile
-from .vision import detect_blocks
+from ...engine.context import need
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ..skills.arm import reach
+from ..skills.control import Pid
+from ..skills.vision import detect_blocks
+from .access import robot_profile
+from .driving import drive, stop
+from .places import TOWER_HALF_M, near_a_tower, tower_places
 
 # Arm poses in the robot frame (x forward, z up): the gripper tip's target
 POSES = {
@@ -229,7 +230,7 @@ class GraspBlock(Leaf):
         """It is in the jaws now, not on the floor: out of the block memory (ahead of the base)."""
         pose = self.read("pose")
         if pose is not None:
-            from .perception import block_memory
+            from .access import block_memory
 
             ahead = robot_profile(self.ctx).footprint_side / 2 + 0.08
             block_memory(self.ctx).forget_near(pose[0] + ahead * math.cos(pose[2]), pose[1] + ahead * math.sin(pose[2]))
@@ -323,7 +324,7 @@ class DeployTower(_ReleaseDrivingOn):
         self.write("column_counts", [0, 0])
         self.write("towers_built", self.read("towers_built") + 1)
         if self.tower_at is not None and self.ctx.prior_map is not None:
-            from .perception import robot_map
+            from .access import robot_map
 
             x, y = self.tower_at
             heading = self.read("pose")[2]

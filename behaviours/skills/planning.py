@@ -17,7 +17,7 @@ import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C-space)
+from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C-space)
     TOWER_GAP_M,
     CSpace,
     _bfs,

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..maps.grid import OccupancyGrid
+from ...maps.grid import OccupancyGrid
 
 WALL_THICKNESS_M = 0.03
 

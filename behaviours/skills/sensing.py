@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from ..hal.interfaces import EncoderReading, SonarReading
-from ..hal.profiles import CameraSpec, RobotProfile
+from ...hal.interfaces import EncoderReading, SonarReading
+from ...hal.profiles import CameraSpec, RobotProfile
 from .localization import Beams
 from .vision import DepthFiducial
 

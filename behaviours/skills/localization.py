@@ -25,7 +25,7 @@ import numpy as np
 from filterpy.monte_carlo import systematic_resample
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..maps.grid import OccupancyGrid
+from ...maps.grid import OccupancyGrid
 
 ROBOT_CLEARANCE_M = 0.19
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..hal.profiles import ArmSpec
+from ...hal.profiles import ArmSpec
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,112 @@
+"""Goal leaves: the next exploration goal, and where to release a tower at the site."""
+
+from __future__ import annotations
+
+import math
+
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ..skills.planning import (
+    CSpace,
+    deploy_stops,
+    exploration_goal,
+    in_mask,
+)
+from .access import robot_map, robot_profile
+from .places import cspace, footprint_cspace, reachable, site
+
+
+@register
+class ChooseExplorationGoal(Leaf):
+    """Pick the next exploration goal: a free pose far from every earlier goal. Succeeds."""
+
+    kind = "ChooseExplorationGoal"
+    reads = {"pose": "pose"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose = self.read("pose")
+        here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
+        previous = self.ctx.world.exploration_goals
+        start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
+        goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng, reachable(self.ctx, start))
+        if goal is None:
+            return Status.FAILURE
+        previous.append((goal[0], goal[1]))
+        self.write("goal", list(goal))
+        return Status.SUCCESS
+
+
+class SiteArgs(LeafArgs):
+    drive_out: float = arg(0.4, unit="m", description="room to leave ahead of the stop, for the release", gt=0)
+    beside_last: bool = arg(
+        False,
+        description="aim beside the last tower released, in line with it (a wall): the goal is then a pose "
+        "`back_in` ahead of the stop, to reverse straight into it",
+    )
+    spacing: float = arg(0.12, unit="m", description="with beside_last: centre to centre, across the columns", gt=0)
+    back_in: float = arg(0.4, unit="m", description="with beside_last: how far to reverse into the stop", gt=0)
+
+
+@register
+class ChooseSite(Leaf):
+    """Set the goal to the construction site: the map's, or the roomiest free point. Succeeds."""
+
+    kind = "ChooseSite"
+    Args = SiteArgs
+    reads = {"pose": "pose"}
+    writes = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        space = cspace(self.ctx)
+        x, y = site(self.ctx)
+        pose = self.read("pose") or [x, y, 0.0]
+        approach = math.atan2(y - pose[1], x - pose[0])
+        # Stop past the site by the hopper's offset, so that the hopper (behind the base) is over it,
+        # facing a way with room to drive out and leave the tower; of those the planner can reach,
+        # the nearest the site, then the nearest the approach heading.
+        profile = robot_profile(self.ctx)
+        back = -profile.hopper.x if profile.hopper is not None else 0.0
+        released = self.ctx.world.released_towers
+        mask = reachable(self.ctx, pose)
+        if self.args.beside_last and released:
+            goal = self._beside(space, mask, released[-1], back)
+            if goal is not None:
+                self.write("goal", goal)
+                return Status.SUCCESS
+        towers = [(tx, ty) for tx, ty, _ in released]
+        goal = None
+        for max_offset in (0.2, 0.45):  # farther off only when the towers standing leave no room near
+            stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, max_offset, towers)
+            goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
+            if goal is not None or not towers:
+                break
+        if goal is None:
+            goal = list(stops[0]) if stops else [x, y, approach]
+        goal = [float(v) for v in goal]
+        self.write("goal", goal)
+        return Status.SUCCESS
+
+    def _beside(self, space: CSpace, mask, last: tuple[float, float, float], back: float) -> list[float] | None:
+        """A pose from which reversing straight back `back_in` puts the hopper beside the last tower,
+        its columns in line with the last's (the hopper's columns lie across the base): the same
+        heading, shifted sideways, whichever side is free. Turning near a tower would sweep the hopper
+        into it, hence the straight reverse; it is checked against the walls only (it passes the
+        tower by a few centimetres, which the planner's margin would refuse)."""
+        x, y, h = last
+        c, s = math.cos(h), math.sin(h)
+        walls = footprint_cspace(self.ctx, robot_map(self.ctx).walls_grid())
+        for side in (1.0, -1.0):
+            tx, ty = x - side * self.args.spacing * s, y + side * self.args.spacing * c
+            stop = (tx + back * c, ty + back * s, h)
+            start = (stop[0] + self.args.back_in * c, stop[1] + self.args.back_in * s, h)
+            out = (stop[0] + self.args.drive_out * c, stop[1] + self.args.drive_out * s, h)
+            if (
+                space.valid(*start)
+                and in_mask(mask, space, start[0], start[1])
+                and walls.motion_valid(start, stop)
+                and walls.motion_valid(stop, out)
+            ):
+                return [float(v) for v in start]
+        return None

@@ -1,0 +1,144 @@
+"""Localization leaves: one particle-filter update a tick, and the collision state's reset."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from ...common.messages import pose_in_frame
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ..skills.localization import LocalizationParams, ParticleFilter
+from ..skills.sensing import observation_beams, wheel_travel
+from .access import robot_map, robot_profile
+
+
+class LocalizeArgs(LeafArgs):
+    particles: int = arg(1000, description="number of particles", ge=10, le=20000)
+    model: Literal["document", "likelihood"] = arg("document", description="measurement model")
+    alpha: float = arg(1.5, description="the document model's exponent", gt=0)
+    sigma_hit: float = arg(0.06, unit="m", description="range noise of the likelihood field", gt=0)
+    estimate: Literal["best", "mean"] = arg("mean", description="best particle or weighted mean")
+    inject: bool = arg(False, description="inject random particles when the fit drops (AMCL)")
+    global_check: bool = arg(True, description="when the pose is in doubt, search the whole map alongside")
+    start: Literal["known", "uniform"] = arg("known", description="start at the map's start pose, or anywhere")
+    use_fiducials: bool = arg(True, description="use the depth fiducials as well as the sonars")
+
+
+@register
+class Localize(Leaf):
+    """Run one particle-filter update (every tick): odometry, then sonars and depth fiducials.
+
+    Always succeeds; writes the pose, its covariance, whether the filter is lost (and for how long),
+    and whether the readings show an obstacle the map lacks."""
+
+    kind = "Localize"
+    Args = LocalizeArgs
+    writes = {
+        "pose": "pose",
+        "pose_cov": "list",
+        "lost": "bool",
+        "localization_lost_s": "float",
+        "unmapped_obstacle": "bool",
+    }
+    optional_reads = {"tick": "int"}
+    capabilities = frozenset({"encoders", "sonars"})
+    category = "perception"
+
+    def setup(self, **kwargs) -> None:
+        self._pose_channel = None
+
+    def filter(self) -> ParticleFilter:
+        ctx = self.ctx
+        pf = ctx.world.filter
+        if pf is None:
+            a = self.args
+            params = LocalizationParams(
+                particles=a.particles,
+                model=a.model,
+                alpha=a.alpha,
+                sigma_hit=a.sigma_hit,
+                estimate=a.estimate,
+                inject=a.inject,
+                global_check=a.global_check,
+            )
+            pf = ParticleFilter(robot_map(ctx).walls_grid(), params, ctx.rng)
+            start = ctx.prior_map.start
+            if a.start == "known":
+                pf.reset_at((start.x, start.y, start.theta))
+            else:
+                pf.reset_uniform()
+            ctx.world.filter = pf
+            ctx.world.lost_since = None
+        pf.grid = robot_map(ctx).walls_grid()  # the map may have grown (but not by towers: no sensor sees one)
+        return pf
+
+    def step(self) -> Status:
+        ctx = self.ctx
+        profile = robot_profile(ctx)
+        pf = self.filter()
+        enc = ctx.read("encoders")
+        last = ctx.world.odometry_from
+        ctx.world.odometry_from = enc
+        if last is not None:
+            pf.predict(*wheel_travel(last, enc, profile), profile.drive.wheel_base)
+        frame = ctx.read("camera") if self.args.use_fiducials and ctx.devices.camera is not None else None
+        if frame is not None and frame.depth is not None:
+            ctx.world.depth_frame = frame  # for the mapper, if these readings show a new wall
+        beams = observation_beams(ctx.read("sonars"), frame, profile, self.args.use_fiducials)
+        t = ctx.clock.now()
+        result = pf.update(beams, t)
+        pose, cov = pf.estimate()
+        lost = pf.is_lost(t)
+        since = ctx.world.lost_since
+        since = (t if since is None else since) if lost else None
+        ctx.world.lost_since = since
+        self.write("pose", [float(v) for v in pose])
+        self.write("pose_cov", [[round(float(v), 6) for v in row] for row in cov])
+        self.write("lost", lost)
+        self.write("localization_lost_s", 0.0 if since is None else t - since)
+        self.write("unmapped_obstacle", result.unmapped)
+        if result.unmapped:
+            ctx.world.unmapped_pose = pose
+        if result.relocalized and ctx.trace is not None:
+            where = f"{pose[0]:.2f}, {pose[1]:.2f}"
+            ctx.trace.log(t, "warning", f"relocalized: a global check found the robot at {where}", self.name)
+        self._trace(t, pose, pf)
+        return Status.SUCCESS
+
+    def _trace(self, t: float, pose, pf: ParticleFilter) -> None:
+        trace = self.ctx.trace
+        if trace is None:
+            return
+        if self._pose_channel is None:
+            self._pose_channel = trace.channel("/localization/pose", "foxglove.PoseInFrame")
+            self._particles_channel = trace.channel("/localization/particles", "shelterbot.Particles")
+        self._pose_channel.write(t, pose_in_frame(t, float(pose[0]), float(pose[1]), float(pose[2])))
+        tick = self.read("tick") or 0
+        if tick % 5 == 0:
+            self._particles_channel.write(t, {"particles": pf.thinned(100)})
+
+
+class ResetArgs(LeafArgs):
+    around_estimate: bool = arg(False, description="spread around the current estimate instead of the whole map")
+    spread: float = arg(0.3, unit="m", description="with around_estimate: the spread of the particles", gt=0)
+    keep: float = arg(0.5, description="with around_estimate: the share of particles kept where they are", ge=0, le=1)
+
+
+@register
+class ResetLocalization(Leaf):
+    """The collision state's reset: by default the document's, particles spread uniformly over the
+    free space of the map; with around_estimate, part of them spread around the current estimate and
+    the rest kept (a bump rarely means the robot is lost, and this keeps it localized). Succeeds."""
+
+    kind = "ResetLocalization"
+    Args = ResetArgs
+    capabilities = frozenset({"encoders", "sonars"})
+    category = "perception"
+
+    def step(self) -> Status:
+        pf = self.ctx.world.filter
+        if pf is not None:
+            if self.args.around_estimate:
+                pf.respread(self.args.spread, self.args.spread, self.args.keep)
+            else:
+                pf.reset_uniform()
+        return Status.SUCCESS

@@ -1,0 +1,169 @@
+"""Path leaves: plan to the goal (RRT, then BFS), turn to face it, follow the path."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ..skills.control import FollowerParams, PathFollower, Pid
+from ..skills.planning import (
+    PlannerConfig,
+    plan,
+)
+from .access import robot_profile
+from .driving import drive, stop
+from .places import cspace, cspace_with_blocks
+
+
+class PlanArgs(LeafArgs):
+    planner: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = arg("rrt", description="the planner")
+    time_budget: float = arg(0.5, unit="s", description="OMPL's time to solve", gt=0)
+    fallback_bfs: bool = arg(True, description="fall back to BFS when RRT fails")
+    avoid_blocks: bool = arg(False, description="route round the loose blocks seen (if that fails, plan through them)")
+
+
+@register
+class PlanPath(Leaf):
+    """Plan from the pose to the goal in the robot's map. Succeeds with a path, fails (counting the
+    failure in plan_failures) without one."""
+
+    kind = "PlanPath"
+    Args = PlanArgs
+    reads = {"pose": "pose", "goal": "pose", "plan_failures": "int"}
+    writes = {"path": "path", "planner": "str", "plan_failures": "int"}
+    category = "planning"
+
+    def step(self) -> Status:
+        pose, goal = self.read("pose"), self.read("goal")
+        if pose is None or goal is None:
+            return Status.FAILURE
+        config = PlannerConfig(
+            algorithm=self.args.planner, time_budget_s=self.args.time_budget, fallback_bfs=self.args.fallback_bfs
+        )
+        seed = int(self.ctx.rng.integers(1 << 30))
+        result = None
+        if self.args.avoid_blocks:
+            space = cspace_with_blocks(self.ctx, pose, goal)
+            if space is not None:
+                result = plan(space, tuple(pose), tuple(goal), config, seed=seed)
+        if result is None or not result.ok:
+            result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
+        trace = self.ctx.trace
+        if trace is not None:
+            trace.channel("/planning/path", "shelterbot.Path").write(
+                self.ctx.clock.now(),
+                {
+                    "planner": result.planner,
+                    "ok": result.ok,
+                    "reason": result.reason,
+                    "seconds": result.seconds,
+                    "path": [[round(v, 3) for v in p] for p in result.path or []],
+                },
+            )
+        if not result.ok:
+            self.write("plan_failures", self.read("plan_failures") + 1)
+            return Status.FAILURE
+        self.write("path", [[float(v) for v in p] for p in result.path])
+        self.write("planner", result.planner)
+        return Status.SUCCESS
+
+
+class TurnArgs(LeafArgs):
+    tolerance: float = arg(0.05, unit="rad", description="close enough to the goal's heading", gt=0)
+    max_rate: float = arg(1.0, unit="rad/s", description="fastest turn", gt=0)
+    timeout: float = arg(8.0, unit="s", description="give up after this long", gt=0)
+
+
+@register
+class TurnToGoal(Leaf):
+    """Turn on the spot to the goal's heading (a path ends at the goal's position, whatever way the
+    robot faces: a release needs the hopper, behind the base, over the site). Runs; succeeds when
+    facing it; fails after the timeout."""
+
+    kind = "TurnToGoal"
+    Args = TurnArgs
+    reads = {"pose": "pose", "goal": "pose"}
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        self.until = self.ctx.clock.now() + self.args.timeout
+
+    def step(self) -> Status:
+        pose, goal = self.read("pose"), self.read("goal")
+        if pose is None or goal is None:
+            return Status.FAILURE
+        error = math.remainder(goal[2] - pose[2], 2 * math.pi)
+        if abs(error) <= self.args.tolerance:
+            stop(self.ctx)
+            return Status.SUCCESS
+        if self.ctx.clock.now() > self.until:
+            stop(self.ctx)
+            return Status.FAILURE
+        rate = max(-self.args.max_rate, min(self.args.max_rate, 2.0 * error))
+        drive(self.ctx, 0.0, math.copysign(max(abs(rate), 0.25), rate))
+        return Status.RUNNING
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)
+
+
+class FollowArgs(LeafArgs):
+    max_speed: float = arg(0.3, unit="m/s", description="top forward speed", gt=0, le=0.5)
+    stray_distance: float = arg(0.2, unit="m", description="more than this off the path: strayed", gt=0)
+    tolerance: float = arg(0.06, unit="m", description="a waypoint is reached this close", gt=0)
+
+
+@register
+class FollowPath(Leaf):
+    """Drive the path with PID on heading and distance. Runs; succeeds at its end; fails when the
+    robot strays more than stray_distance from it (strayed = true: replan), a front sonar sees
+    something in the way, or it makes no progress for a while (blocked = true)."""
+
+    kind = "FollowPath"
+    Args = FollowArgs
+    reads = {"pose": "pose", "path": "path"}
+    writes = {"strayed": "bool", "blocked": "bool"}
+    capabilities = frozenset({"drive"})
+    category = "control"
+
+    def start(self) -> None:
+        gains = robot_profile(self.ctx).pid
+        h, d = gains.get("heading"), gains.get("distance")
+        params = FollowerParams(
+            max_speed=self.args.max_speed,
+            stray_distance=self.args.stray_distance,
+            waypoint_tolerance=self.args.tolerance,
+        )
+        self.follower = PathFollower(
+            [tuple(p) for p in self.read("path")],
+            params,
+            Pid(h.kp, h.ki, h.kd) if h else Pid(2.0, 0, 0.1),
+            Pid(d.kp, d.ki, d.kd) if d else Pid(0.8),
+        )
+        self.last_t = self.ctx.clock.now()
+        self.write("strayed", False)
+        self.write("blocked", False)
+
+    def step(self) -> Status:
+        now = self.ctx.clock.now()
+        pose = self.read("pose")
+        sonars = self.ctx.read("sonars")
+        front = [r for n, r in zip(sonars.names, sonars.ranges, strict=True) if n.startswith("front") and r == r]
+        forward, turn, state = self.follower.command(tuple(pose), now - self.last_t, min(front, default=math.inf))
+        self.last_t = now
+        if state == "running":
+            drive(self.ctx, forward, turn)
+            return Status.RUNNING
+        stop(self.ctx)
+        if state == "done":
+            return Status.SUCCESS
+        self.write("strayed", state == "strayed")
+        self.write("blocked", state in ("blocked", "stuck"))
+        return Status.FAILURE
+
+    def halt(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            stop(self.ctx)

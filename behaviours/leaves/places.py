@@ -1,0 +1,73 @@
+"""Where things are for the leaves: the construction site, released towers, the C-space and what the robot can reach."""
+
+from __future__ import annotations
+
+import math
+
+from ...engine.registry import RunContext
+from ..skills.planning import (
+    CSpace,
+    construction_site,
+    reachable_cells,
+)
+from .access import block_memory, robot_map, robot_profile
+
+TOWER_HALF_M = 0.09  # a released 3x2 tower's half-width, and a little (as the robot's map draws it)
+
+
+TOWER_HALF_BARE_M = 0.056  # and as it stands: two 5 cm columns side by side
+
+
+def site(ctx: RunContext) -> tuple[float, float]:
+    """The construction site: the map's, or the roomiest free point of the robot's map."""
+    return construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
+
+
+def tower_places(ctx: RunContext) -> list[tuple[float, float]]:
+    """The site and the towers released elsewhere: a block near one is a tower's, never one to
+    collect (servoing at a tower knocked a column off: traced)."""
+    return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.world.released_towers)]
+
+
+def near_a_tower(places: list[tuple[float, float]], x: float, y: float, radius: float) -> bool:
+    """Whether (x, y) lies within `radius` of one of `places` (tower_places' answer, got once)."""
+    return any(math.hypot(x - tx, y - ty) <= radius for tx, ty in places)
+
+
+def footprint_cspace(ctx: RunContext, grid) -> CSpace:
+    """The C-space of `grid` for this robot: its square base and the hopper behind it."""
+    profile = robot_profile(ctx)
+    hopper = profile.hopper
+    tail = (hopper.rear_x, hopper.half_width) if hopper is not None else None
+    return CSpace(grid, profile.footprint_side, tail=tail)
+
+
+def cspace(ctx: RunContext) -> CSpace:
+    """The C-space of the robot's own map (rebuilt when mapping has grown it)."""
+    rmap = robot_map(ctx)
+    cached = ctx.world.cspace
+    if cached is None or cached.grid is not rmap.grid:
+        cached = ctx.world.cspace = footprint_cspace(ctx, rmap.grid)
+    return cached
+
+
+def cspace_with_blocks(
+    ctx: RunContext, pose, goal=None, keep_clear: float = 0.22, goal_clear: float = 0.35
+) -> CSpace | None:
+    """The robot's map with the loose blocks it remembers drawn in as obstacles, or None when it
+    remembers none. Left out: those within `keep_clear` of the robot (it may be touching them) and
+    those within `goal_clear` of the goal (the base's corners and the hopper reach 0.27 m from its
+    centre). A goal that loose blocks make unreachable made the planner plan through every block:
+    arena 1015, with blocks lying round the site, bumped one block on the way 40 times in 250 s."""
+    keep_out = [(pose[0], pose[1], keep_clear)]
+    if goal is not None:
+        keep_out.append((goal[0], goal[1], goal_clear))
+    squares = block_memory(ctx).obstacles(*keep_out)
+    if not squares:
+        return None
+    return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
+
+
+def reachable(ctx: RunContext, pose) -> object:
+    """The cells the planner can drive to from `pose` in the robot's map (2 cm grid)."""
+    return reachable_cells(cspace(ctx), tuple(pose))
