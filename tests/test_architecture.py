@@ -92,3 +92,10 @@ def test_devices_are_typed_roles_and_a_missing_one_is_a_clear_error():
     with pytest.raises(RuntimeError, match="the HAL has no 'arm' device"):
         need(Devices().arm, "arm")
     assert not hasattr(RunContext, "services")
+
+
+def test_no_code_module_is_over_500_lines():
+    folders = ("common", "engine", "behaviours", "hal", "sim", "maps", "tools")
+    long = [f"{p.relative_to(ROOT)}: {n}" for f in folders for p in (ROOT / f).rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 500]  # fmt: skip
+    assert long == []

@@ -4,10 +4,13 @@ the HAL backend named on the command line."""
 from __future__ import annotations
 
 import sys
+from enum import StrEnum
+from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import typer
+from rich.console import Console
 
 from ..common.errors import UserError, format_diagnostics
 
@@ -50,3 +53,45 @@ def make_backend(
     raise UserError.single(
         "--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, serial:PORT?baud=N, clock"
     )
+
+
+out = Console()
+
+
+err = Console(stderr=True)
+
+
+class Format(StrEnum):
+    text = "text"
+    json = "json"
+
+
+def bundled_mission(name: str) -> Path:
+    return Path(str(resources.files("shelterbot.missions").joinpath(name)))
+
+
+def setup_logging(verbose: bool) -> None:
+    import logging
+
+    from rich.logging import RichHandler
+
+    handler = RichHandler(console=err, show_time=False, show_path=False, markup=False)
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO, handlers=[handler], format="%(message)s")
+
+
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="override a mission parameter: name=value", metavar="NAME=VALUE"),
+]
+
+
+def load_map_or_exit(file: Path | None, goal_is_site: bool = True):
+    from ..maps.io import load_map
+
+    try:
+        arena, notes = load_map(file, goal_is_site)
+    except UserError as exc:
+        raise fail(exc) from None
+    for note in notes:
+        err.print(f"note: {note}", markup=False, highlight=False)
+    return arena

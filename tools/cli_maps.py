@@ -1,0 +1,83 @@
+"""`shelterbot map show|convert|generate`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .cli_support import (
+    err,
+    load_map_or_exit,
+    out,
+)
+
+
+def map_show(
+    file: Annotated[
+        Path | None, typer.Argument(help="map file: .yaml arena, .map lab maze or .txt challenge (default: bundled)")
+    ] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="write a picture (.png, .svg, .pdf)")] = None,
+    goal_is_site: Annotated[bool, typer.Option(help="legacy maps: the robot goal is the construction site")] = True,
+) -> None:
+    """Describe a map, or draw it: walls, hidden walls dashed, blocks in their colours, markers, start, site."""
+    arena = load_map_or_exit(file, goal_is_site)
+    if output is not None:
+        from ..maps.draw import draw_map
+
+        draw_map(arena, output)
+        err.print(f"wrote {output}", highlight=False)
+        return
+    b = arena.bounds
+    out.print(
+        f"[bold]{arena.name}[/]  {b.width:.2f} x {b.height:.2f} m  ({b.xmin:g}, {b.ymin:g}) to ({b.xmax:g}, {b.ymax:g})"
+    )
+    out.print(
+        f"  {len(arena.obstacles)} obstacles, {len(arena.hidden_walls)} hidden walls, "
+        f"{len(arena.blocks)} blocks, {len(arena.fiducials)} fiducials",
+        highlight=False,
+    )
+    out.print(
+        f"  start ({arena.start.x:.3f}, {arena.start.y:.3f}, {arena.start.theta:.2f} rad); sites "
+        + ", ".join(f"({s.x:.3f}, {s.y:.3f})" for s in arena.sites),
+        highlight=False,
+    )
+
+
+def map_convert(
+    file: Annotated[Path, typer.Argument(help="map file to convert")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="the YAML arena to write")],
+    goal_is_site: Annotated[bool, typer.Option(help="legacy maps: the robot goal is the construction site")] = True,
+) -> None:
+    """Convert a map (either legacy format) to the YAML arena format."""
+    from ..maps.arena_yaml import save_arena_yaml
+
+    save_arena_yaml(load_map_or_exit(file, goal_is_site), output)
+    err.print(f"wrote {output}", highlight=False)
+
+
+def map_generate(
+    seed: Annotated[int, typer.Option(help="the arena's seed: the same seed gives the same arena")] = 0,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="write the YAML here (default: print)")] = None,
+) -> None:
+    """Generate a random challenge-like arena, checked for reachability."""
+    from ..maps.arena_yaml import arena_to_yaml
+    from ..maps.generate import generate_arena
+
+    text = arena_to_yaml(generate_arena(seed))
+    if output is None:
+        print(text, end="")
+    else:
+        output.write_text(text, encoding="utf-8")
+        err.print(f"wrote {output}", highlight=False)
+
+
+map_app = typer.Typer(help="Show, convert and generate maps.", no_args_is_help=True)
+
+
+def register(app: typer.Typer) -> None:
+    map_app.command("show")(map_show)
+    map_app.command("convert")(map_convert)
+    map_app.command("generate")(map_generate)
+    app.add_typer(map_app, name="map")
