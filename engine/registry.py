@@ -3,13 +3,14 @@ it reads and writes, and the robot capabilities it needs."""
 
 from __future__ import annotations
 
+import copy
 import re
 from collections.abc import Mapping
 from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import py_trees
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from ..hal.freshness import HalFault
 from .context import RunContext
@@ -24,6 +25,24 @@ class LeafArgs(BaseModel):
     """Base of every leaf's argument model: unknown arguments are errors, not silently ignored."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+    skill_model: ClassVar[type[BaseModel] | None] = None
+    skill_fields: ClassVar[dict[str, str]] = {}  # leaf argument -> the skill model's field
+
+    def skill_params(self, **more: Any) -> Any:
+        """The skill's parameter model from these arguments (see `skill_args`), and `more` fields."""
+        if self.skill_model is None:
+            raise TypeError(f"{type(self).__name__} was not made by skill_args")
+        return self.skill_model(**{f: getattr(self, a) for a, f in self.skill_fields.items()}, **more)
+
+
+def skill_args(name: str, skill: type[BaseModel], fields: Mapping[str, str], **own: Any) -> type[LeafArgs]:
+    """A leaf's argument model whose arguments (the keys of `fields`) are its skill model's fields
+    (the values) themselves: type, default, limits and description are said once, in the skill.
+    `own` adds the leaf's other arguments as `name=(type, arg(...))`."""
+    taken = {a: (skill.model_fields[f].annotation, copy.deepcopy(skill.model_fields[f])) for a, f in fields.items()}
+    model = create_model(name, __base__=LeafArgs, **taken, **own)
+    model.skill_model, model.skill_fields = skill, dict(fields)
+    return model
 
 
 class NoArgs(LeafArgs):

@@ -13,7 +13,7 @@ ROOT = Path(__file__).parent.parent
 # top to bottom: a layer may import those below it, never those above (TYPE_CHECKING imports are
 # annotations only). The HAL's backends build on the engine's traces and on the simulator; its
 # interfaces, profiles and clocks sit below both.
-HAL_BACKENDS = {"sim", "board_emulator", "recording", "replay", "serial_backend", "cameras"}
+HAL_BACKENDS = {"sim", "board_emulator", "recording", "replay", "serial_backend", "cameras", "ros2_backend", "ros2_sim"}
 LAYERS = ["tools", "behaviours", "hal backends", "engine", "sim", "hal", "maps", "common"]
 
 
@@ -99,3 +99,18 @@ def test_no_code_module_is_over_500_lines():
     long = [f"{p.relative_to(ROOT)}: {n}" for f in folders for p in (ROOT / f).rglob("*.py")
             if (n := len(p.read_text().splitlines())) > 500]  # fmt: skip
     assert long == []
+
+
+def test_a_leaf_that_exposes_a_skill_takes_its_arguments_from_the_skill_model():
+    from pydantic import ValidationError
+
+    from shelterbot.behaviours.skills.control import FollowerParams
+    from shelterbot.behaviours.skills.localization import LocalizationParams
+    from shelterbot.behaviours.skills.planning import PlannerConfig
+
+    found = {kind: cls.Args.skill_model for kind, cls in leaves().items() if cls.Args.skill_model is not None}
+    assert found == {"Localize": LocalizationParams, "PlanPath": PlannerConfig, "FollowPath": FollowerParams}
+    args = leaves()["PlanPath"].Args(planner="bfs", time_budget=0.2)
+    assert args.skill_params() == PlannerConfig(algorithm="bfs", time_budget_s=0.2)
+    with pytest.raises(ValidationError):  # the skill's own limit
+        leaves()["Localize"].Args(particles=5)

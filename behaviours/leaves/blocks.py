@@ -84,8 +84,7 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, ma
 
 def way_in_clear(ctx: RunContext, space: CSpace, at: tuple[float, float], block: tuple[float, float]) -> bool:
     """Whether the robot can drive straight from `at` to the block until its jaws close on it, with no
-    wall in the way: visual servoing drives at the block and sees no wall (the base's corner met a
-    wall's corner beside a block in a gap, again and again: traced)."""
+    wall in the way (visual servoing drives at the block and sees no wall)."""
     heading = math.atan2(block[1] - at[1], block[0] - at[0])
     grasp = robot_profile(ctx).footprint_side / 2 + 0.07  # the base's centre to the block, jaws closed
     run = math.hypot(block[0] - at[0], block[1] - at[1]) - grasp
@@ -135,8 +134,7 @@ class ChooseRememberedBlock(Leaf):
     """Set the goal to a pose facing the nearest block the robot has seen but not collected (out of
     view now: seen past another it went for, or while the hopper was full), `standoff` away; from
     there the camera sees it and block collection takes over. What a bumper met counts too: it may
-    be a block too near to see (one in the wall follower's lane was bumped for 120 s, never seen:
-    traced). Fails when the memory holds none worth the trip. Each is fetched once per
+    be a block too near to see. Fails when the memory holds none worth the trip. Each is fetched once per
     `retry_after`: a block not there any more is forgotten when the camera looks at its place and
     misses it."""
 

@@ -5,22 +5,18 @@ from __future__ import annotations
 from typing import Literal
 
 from ...common.messages import pose_in_frame
-from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.localization import LocalizationParams, ParticleFilter
 from ..skills.sensing import observation_beams, wheel_travel
 from .access import robot_map, robot_profile
 
-
-class LocalizeArgs(LeafArgs):
-    particles: int = arg(1000, description="number of particles", ge=10, le=20000)
-    model: Literal["document", "likelihood"] = arg("document", description="measurement model")
-    alpha: float = arg(1.5, description="the document model's exponent", gt=0)
-    sigma_hit: float = arg(0.06, unit="m", description="range noise of the likelihood field", gt=0)
-    estimate: Literal["best", "mean"] = arg("mean", description="best particle or weighted mean")
-    inject: bool = arg(False, description="inject random particles when the fit drops (AMCL)")
-    global_check: bool = arg(True, description="when the pose is in doubt, search the whole map alongside")
-    start: Literal["known", "uniform"] = arg("known", description="start at the map's start pose, or anywhere")
-    use_fiducials: bool = arg(True, description="use the depth fiducials as well as the sonars")
+LocalizeArgs = skill_args(
+    "LocalizeArgs",
+    LocalizationParams,
+    {f: f for f in ("particles", "model", "alpha", "sigma_hit", "estimate", "inject", "global_check")},
+    start=(Literal["known", "uniform"], arg("known", description="start at the map's start pose, or anywhere")),
+    use_fiducials=(bool, arg(True, description="use the depth fiducials as well as the sonars")),
+)
 
 
 @register
@@ -51,16 +47,7 @@ class Localize(Leaf):
         pf = ctx.world.filter
         if pf is None:
             a = self.args
-            params = LocalizationParams(
-                particles=a.particles,
-                model=a.model,
-                alpha=a.alpha,
-                sigma_hit=a.sigma_hit,
-                estimate=a.estimate,
-                inject=a.inject,
-                global_check=a.global_check,
-            )
-            pf = ParticleFilter(robot_map(ctx).walls_grid(), params, ctx.rng)
+            pf = ParticleFilter(robot_map(ctx).walls_grid(), a.skill_params(), ctx.rng)
             start = ctx.prior_map.start
             if a.start == "known":
                 pf.reset_at((start.x, start.y, start.theta))

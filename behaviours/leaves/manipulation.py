@@ -144,9 +144,8 @@ class ApproachBlock(Leaf):
         return Status.RUNNING
 
     def _loose(self, found: list, spec) -> list:
-        """The blocks in `found` that are not a tower's: the detector's nearest block can change
-        during the approach, and a tower by the way to a loose block must not become the target
-        (one did, and lost a column: traced). Without a pose there is nothing to judge by."""
+        """The blocks in `found` that are not a tower's (the detector's nearest block can change
+        during the approach; a tower must never become the target). Without a pose, all of them."""
         pose = self.read("pose")
         if pose is None:
             return found

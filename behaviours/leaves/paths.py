@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
 
-from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.control import FollowerParams, PathFollower, Pid
 from ..skills.planning import (
     PlannerConfig,
@@ -15,12 +14,12 @@ from .access import robot_profile
 from .driving import drive, stop
 from .places import cspace, cspace_with_blocks
 
-
-class PlanArgs(LeafArgs):
-    planner: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = arg("rrt", description="the planner")
-    time_budget: float = arg(0.5, unit="s", description="OMPL's time to solve", gt=0)
-    fallback_bfs: bool = arg(True, description="fall back to BFS when RRT fails")
-    avoid_blocks: bool = arg(False, description="route round the loose blocks seen (if that fails, plan through them)")
+PlanArgs = skill_args(
+    "PlanArgs",
+    PlannerConfig,
+    {"planner": "algorithm", "time_budget": "time_budget_s", "fallback_bfs": "fallback_bfs"},
+    avoid_blocks=(bool, arg(False, description="route round the loose blocks seen (if that fails, plan through them)")),
+)
 
 
 @register
@@ -38,9 +37,7 @@ class PlanPath(Leaf):
         pose, goal = self.read("pose"), self.read("goal")
         if pose is None or goal is None:
             return Status.FAILURE
-        config = PlannerConfig(
-            algorithm=self.args.planner, time_budget_s=self.args.time_budget, fallback_bfs=self.args.fallback_bfs
-        )
+        config = self.args.skill_params()
         seed = int(self.ctx.rng.integers(1 << 30))
         result = None
         if self.args.avoid_blocks:
@@ -110,10 +107,11 @@ class TurnToGoal(Leaf):
             stop(self.ctx)
 
 
-class FollowArgs(LeafArgs):
-    max_speed: float = arg(0.3, unit="m/s", description="top forward speed", gt=0, le=0.5)
-    stray_distance: float = arg(0.2, unit="m", description="more than this off the path: strayed", gt=0)
-    tolerance: float = arg(0.06, unit="m", description="a waypoint is reached this close", gt=0)
+FollowArgs = skill_args(
+    "FollowArgs",
+    FollowerParams,
+    {"max_speed": "max_speed", "stray_distance": "stray_distance", "tolerance": "waypoint_tolerance"},
+)
 
 
 @register
@@ -132,11 +130,7 @@ class FollowPath(Leaf):
     def start(self) -> None:
         gains = robot_profile(self.ctx).pid
         h, d = gains.get("heading"), gains.get("distance")
-        params = FollowerParams(
-            max_speed=self.args.max_speed,
-            stray_distance=self.args.stray_distance,
-            waypoint_tolerance=self.args.tolerance,
-        )
+        params = self.args.skill_params()
         self.follower = PathFollower(
             [tuple(p) for p in self.read("path")],
             params,

@@ -24,8 +24,8 @@ def site(ctx: RunContext) -> tuple[float, float]:
 
 
 def tower_places(ctx: RunContext) -> list[tuple[float, float]]:
-    """The site and the towers released elsewhere: a block near one is a tower's, never one to
-    collect (servoing at a tower knocked a column off: traced)."""
+    """The site and the towers released elsewhere, (x, y) in m: a block near one is a tower's,
+    never one to collect."""
     return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.world.released_towers)]
 
 
@@ -57,8 +57,7 @@ def cspace_with_blocks(
     """The robot's map with the loose blocks it remembers drawn in as obstacles, or None when it
     remembers none. Left out: those within `keep_clear` of the robot (it may be touching them) and
     those within `goal_clear` of the goal (the base's corners and the hopper reach 0.27 m from its
-    centre). A goal that loose blocks make unreachable made the planner plan through every block:
-    arena 1015, with blocks lying round the site, bumped one block on the way 40 times in 250 s."""
+    centre), so that blocks round the goal never make it unreachable."""
     keep_out = [(pose[0], pose[1], keep_clear)]
     if goal is not None:
         keep_out.append((goal[0], goal[1], goal_clear))

@@ -85,8 +85,7 @@ class FollowWallMapped(FollowWall):
     """The document's map-informed wall following: as FollowWall, with the distance error a blend of
     the left sonars' and the map's distance from the left side at the localized pose (smoother, and
     robust to a lost sonar reading), and what the robot's map has ahead counted as a wall ahead: the
-    towers it built are there, and no sonar sees a tower (a localized robot following a wall drove
-    into its own: traced). Runs until halted."""
+    towers it built are there, and no sonar sees a tower. Runs until halted."""
 
     kind = "FollowWallMapped"
     reads = {"pose": "pose"}
@@ -114,8 +113,7 @@ class FollowWallMapped(FollowWall):
 
     def turn_hits_a_tower(self, sign: float) -> bool:
         """Whether turning on the spot `sign`-wise (the next 0.6 rad) sweeps the footprint, hopper and
-        all, into a tower the robot built: the follower turns at a wall ahead, and a tower beside it
-        lost a column to the hopper's swing (traced)."""
+        all, into a tower the robot built (no sonar sees one)."""
         pose = self.read("pose")
         if pose is None:
             return False

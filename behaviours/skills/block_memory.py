@@ -7,13 +7,9 @@ in a narrow passage. Blocks come and go (collected, pushed), so an entry the cam
 again but does not is forgotten after a few misses.
 
 What a front bumper met is remembered too, as a contact: a block too near the camera to see, or
-the end of a wall the map lacks, which the robot's corner met beside a path that skimmed it (the
-camera, ahead of the front face, did not see it; replanning without it drove into it again:
-traced). The camera cannot tell that a contact is gone (a wall's end is not a block), so a contact
-is forgotten only after CONTACT_MEMORY_S, and it is soft: the planner routes round it when it can
-and through it when it cannot. A new contact near an old one replaces it: a block too near to see
-moves along as the bumper pushes it, and a contact left at every bump of one push fenced the robot
-in with the block still in front of it (traced: 190 s of bumps with a full hopper)."""
+the end of a wall the map lacks. A contact is forgotten only after CONTACT_MEMORY_S (the camera
+cannot tell that it is gone) and is soft: the planner routes round it when it can and through it
+when it cannot. A new contact near an old one replaces it, as a pushed block moves along."""
 
 from __future__ import annotations
 

@@ -40,11 +40,15 @@ class Pid:
 class FollowerParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    max_speed: float = Field(0.3, gt=0, le=0.5, description="m/s")
+    max_speed: float = Field(0.3, gt=0, le=0.5, description="top forward speed", json_schema_extra={"unit": "m/s"})
     max_turn: float = Field(1.5, gt=0, description="rad/s")
-    waypoint_tolerance: float = Field(0.06, gt=0, description="m: a waypoint counts as reached this close")
+    waypoint_tolerance: float = Field(
+        0.06, gt=0, description="a waypoint is reached this close", json_schema_extra={"unit": "m"}
+    )
     turn_in_place: float = Field(0.5, gt=0, description="rad: turn on the spot when the heading is off by more")
-    stray_distance: float = Field(0.2, gt=0, description="m off the path counts as strayed (the document's)")
+    stray_distance: float = Field(
+        0.2, gt=0, description="more than this off the path: strayed (the document's)", json_schema_extra={"unit": "m"}
+    )
     obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
     front_offset: float = Field(0.19, ge=0, description="m from the robot's centre to its front sonars")
     stuck_after_s: float = Field(6.0, gt=0, description="s without progress (nearer the waypoint or turned to it)")

@@ -33,19 +33,21 @@ ROBOT_CLEARANCE_M = 0.19
 class LocalizationParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    particles: int = Field(1000, ge=10, le=20000)
-    model: Literal["document", "likelihood"] = "document"  # the better measured (bench/localization.py)
+    particles: int = Field(1000, ge=10, le=20000, description="number of particles")
+    model: Literal["document", "likelihood"] = Field("document", description="measurement model")
     alpha: float = Field(1.5, gt=0, description="the document model's exponent")
     max_deviation_m: float = Field(0.5, gt=0, description="the document model caps each beam's deviation here")
-    sigma_hit: float = Field(0.06, gt=0, description="the likelihood field's range noise (m)")
+    sigma_hit: float = Field(
+        0.06, gt=0, description="range noise of the likelihood field", json_schema_extra={"unit": "m"}
+    )
     z_rand: float = Field(0.1, ge=0, le=1, description="weight of unexplained readings")
     odom_trans: float = Field(0.05, ge=0, description="translation noise per metre travelled")
     odom_rot: float = Field(0.05, ge=0, description="rotation noise per radian turned")
     odom_cross: float = Field(0.02, ge=0, description="rotation noise per metre and translation per radian")
     resample_ratio: float = Field(0.5, gt=0, le=1, description="resample when N_eff < ratio * N")
-    estimate: Literal["best", "mean"] = "mean"
+    estimate: Literal["best", "mean"] = Field("mean", description="best particle or weighted mean")
     bad_fit_m: float = Field(0.25, gt=0, description="the best particle's RMS miss above which no correction")
-    inject: bool = Field(False, description="AMCL-style random particle injection")
+    inject: bool = Field(False, description="inject random particles when the fit drops (AMCL)")
     lost_spread_m: float = Field(0.6, gt=0, description="a position spread above this counts as lost")
     lost_after_bad_s: float = Field(4.0, gt=0, description="bad fits for this long count as lost")
     explained_m: float = Field(0.08, gt=0, description="a beam whose end point misses the map by more is unexplained")
@@ -166,9 +168,8 @@ class ParticleFilter:
 
     def respread(self, spread_xy: float, spread_theta: float, keep: float = 0.5) -> None:
         """After a bump: `keep` of the particles drawn from the cloud as it is (a bump rarely moves the
-        robot off its estimate, and a cloud spread afresh can settle on a wrong pose that fits as
-        well, 0.2 m along a corridor: traced), the rest spread round the estimate (the wheels may
-        have slipped). How badly the readings fit is kept: this is not new knowledge."""
+        robot off its estimate), the rest spread round the estimate by `spread_xy` (m) and
+        `spread_theta` (rad), for wheels that slipped. How badly the readings fit is kept."""
         pose, _ = self.estimate()
         n = self.params.particles
         k = round(keep * n)
@@ -350,9 +351,8 @@ class ParticleFilter:
     def _check_globally(self, beams: Beams, log_l: np.ndarray, unexplained: float, t: float) -> bool:
         """The kidnapped robot's way back: a pose in doubt (lost, or most beams of one update
         unexplained) starts a search over the whole map, a second filter spread uniformly that
-        weighs the same readings. A wrong pose can fit again within seconds (a maze repeats: arena
-        1016 was kidnapped 2.3 m and fitted to the centimetre 5 s later, traced), so the fit alone
-        cannot clear the doubt; history does. Each particle carries the summed log-likelihood of
+        weighs the same readings. A wrong pose can fit again within seconds (a maze repeats), so the
+        fit alone cannot clear the doubt; history does. Each particle carries the summed log-likelihood of
         its history (`score`, reset in the tracked cloud when the search starts). Once the search
         has converged, and has run for `check_min_s`, its pose replaces the tracked one if it lies
         elsewhere and its best history beats the tracked cloud's best by `check_margin`. Returns
@@ -401,9 +401,8 @@ class ParticleFilter:
         view) rather than a wrong pose, which misses all round: all in one direction, the beams the
         other ways fitting, most of them short of the mapped walls. Such misses are left to mapping
         (which only a localized robot may do) and not counted against the pose, for at most
-        `obstacle_excuse_s`: mapping resolves a real one quickly (under a second in the round
-        traced; a far wall at a slant took longer), and a wrong pose that happens to look like one
-        (a kidnap) goes on looking like it. A robot already lost gets no
+        `obstacle_excuse_s`: mapping resolves a real obstacle quickly, while a wrong pose that
+        looks like one (a kidnap) goes on looking like it. A robot already lost gets no
         excuse: a wrong pose that fits all but one way is still wrong."""
         if self._was_lost or not _one_obstacle(beams.angle, missed):
             if not missed.any():

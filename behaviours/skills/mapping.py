@@ -108,10 +108,9 @@ class RobotMap:
         return (longest - 1) * length / (n - 1) >= self.min_length_m
 
     def walls_grid(self) -> OccupancyGrid:
-        """The prior map and the mapped walls, without what the robot itself put down (towers): what
-        the sensors see. No sonar or depth row sees a tower (the sonars are above it, the depth rows
-        look above the horizon), so a filter that expects one reads the ranges past it as a wrong
-        pose (0.26 m off beside a tower, then the robot knocked it over: traced)."""
+        """The prior map and the mapped walls, without the towers the robot put down: what the
+        sensors see (the sonars are above a tower and the depth rows look above the horizon), and so
+        what the filter must expect."""
         return self.walls
 
     def add_obstacle(self, polygon: list[tuple[float, float]]) -> None:
