@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -170,6 +170,31 @@ class FreshnessSpec(_Spec):
     camera_max_age_s: float = Field(1.0, gt=0, description="camera frames, s")
 
 
+class Ros2Topics(_Spec):
+    """Topic names for `--hal ros2`, relative to the namespace (REP-103/105 frames and units)."""
+
+    cmd_vel: str = "cmd_vel"  # geometry_msgs/Twist, published
+    odom: str = "odom"  # nav_msgs/Odometry
+    sonar_prefix: str = "sonar/"  # sensor_msgs/Range per sonar: PREFIX + the sonar's name
+    bumper_prefix: str = "bumper/"  # std_msgs/Bool per bumper: PREFIX + front_left, front_right
+    gripper_switch: str = "gripper/switch"  # std_msgs/Bool
+    image: str = "camera/color/image_raw"  # sensor_msgs/Image (rgb8/bgr8), or CompressedImage on IMAGE/compressed
+    depth: str = "camera/depth/image_raw"  # sensor_msgs/Image, 32FC1 metres or 16UC1 millimetres
+    arm_command: str = "arm/command"  # std_msgs/Float64MultiArray [shoulder_us, elbow_us, gripper_us], published
+    arm_state: str = "arm/state"  # std_msgs/Float64MultiArray [shoulder_us, elbow_us, gripper_us, holding]
+    hopper_command: str = "hopper/command"  # std_msgs/Float64MultiArray [flipper_us, door_us], published
+    hopper_state: str = "hopper/state"  # std_msgs/Float64MultiArray [flipper_us, door_us, column counts...]
+
+
+class Ros2Spec(_Spec):
+    """How `--hal ros2` talks to the robot: topic names and the sensors' QoS."""
+
+    topics: Ros2Topics = Ros2Topics()
+    sensor_qos: Literal["sensor_data", "reliable"] = "sensor_data"
+    compressed_image: bool = Field(False, description="read the camera as sensor_msgs/CompressedImage")
+    connect_s: float = Field(10.0, gt=0, description="how long to wait for the first message on every topic")
+
+
 class PidGains(_Spec):
     kp: float
     ki: float = 0.0
@@ -197,6 +222,7 @@ class RobotProfile(BaseModel):
     vision: VisionSpec | None = None
     pid: dict[str, PidGains] = {}
     freshness: FreshnessSpec = FreshnessSpec()
+    ros2: Ros2Spec = Ros2Spec()
     source: str = Field("", exclude=True)
 
     def has(self, capability: str) -> bool:

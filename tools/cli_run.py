@@ -35,7 +35,7 @@ def run(
         str,
         typer.Option(
             help="backend: sim (the simulated robot), serial:PORT?baud=N (the board, or the board emulator),"
-            " or clock (built-in leaves only)"
+            " ros2[:NAMESPACE] (a ROS 2 robot, or `shelterbot ros2-sim`), or clock (built-in leaves only)"
         ),
     ] = "sim",
     map_file: Annotated[
@@ -160,7 +160,7 @@ def execute(o: RunOptions) -> None:
         loaded = load_mission(path, parse_overrides(o.overrides or []))
         if not o.no_trace:
             trace_path = o.trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
-        if o.hal.startswith("serial:"):
+        if o.hal.startswith(("serial:", "ros2")):
             prior = load_map_or_exit(o.map_file).prior()
         backend = make_backend(o.hal, loaded.robot, o.map_file, o.seed, o.faults, o.realtime, o.camera)
     except UserError as exc:

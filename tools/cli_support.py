@@ -35,6 +35,10 @@ def make_backend(
 
     if name == "clock":
         return clock_only_hal(realtime)
+    if name == "ros2" or name.startswith("ros2:"):
+        from ..hal.ros2_backend import make_ros2_hal
+
+        return make_ros2_hal(name, profile)
     if name.startswith("serial:"):
         from ..hal.cameras import open_camera
         from ..hal.serial_backend import make_serial_hal
@@ -51,7 +55,10 @@ def make_backend(
             backend.clock.pace_to_wall()
         return backend
     raise UserError.single(
-        "--hal", "bad-hal", f"unknown HAL backend '{name}'", "available: sim, serial:PORT?baud=N, clock"
+        "--hal",
+        "bad-hal",
+        f"unknown HAL backend '{name}'",
+        "available: sim, serial:PORT?baud=N, ros2[:NAMESPACE], clock",
     )
 
 

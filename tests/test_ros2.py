@@ -1,0 +1,124 @@
+"""The ROS 2 backend over real DDS between two processes: `shelterbot ros2-sim` serves the simulated
+robot, `shelterbot run --hal ros2` drives it. Traffic stays on this machine (localhost discovery, a
+test-only domain id)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from shelterbot.engine.trace import read_trace
+
+pytest.importorskip("rclpy", reason="the ROS 2 extra is not installed: pip install '.[ros2]'")
+
+ROOT = Path(__file__).parent.parent
+PRIMARY = ROOT / "missions" / "primary.yaml"
+CLI = [sys.executable, "-m", "shelterbot.tools.cli"]
+
+
+def ros_env(domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1", ROS_DOMAIN_ID=str(domain))
+    return env
+
+
+def serve(domain: int, *args: str) -> subprocess.Popen:
+    proc = subprocess.Popen(
+        [*CLI, "ros2-sim", *args], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    line = proc.stdout.readline()
+    assert "ros2-sim: serving" in line, (line, proc.stderr.read() if proc.poll() is not None else "")
+    return proc
+
+
+def stop(proc: subprocess.Popen) -> str:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    return proc.stderr.read()
+
+
+def statuses_of(trace: Path, kind: str) -> set[str]:
+    data = read_trace(trace)
+    ids = [n["id"] for n in data.trees()[0]["nodes"] if n["kind"] == kind]
+    seen = set()
+    for _, _, statuses, _ in data.status_records():
+        seen |= {statuses[i] for i in ids}
+    return seen
+
+
+def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_exploration_goal(tmp_path):
+    server = serve(71, "--seed", "1", "--duration", "120")
+    trace = tmp_path / "ros2.mcap"
+    try:
+        done = subprocess.run(
+            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "40", "--trace", str(trace), "--json", "-q"],
+            env=ros_env(71),
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
+    finally:
+        served_err = stop(server)
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    assert "Traceback" not in done.stderr + served_err
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert summary["outcome"] == "round_end" and summary["ticks"] >= 350
+    assert summary["link"]["freshness"]["/odom"]["readings"] > 500  # 20 a second for 40 s
+    reached = "success" in statuses_of(trace, "FollowPath")
+    collected = "success" in statuses_of(trace, "GraspBlock")
+    assert reached or collected
+    data = read_trace(trace)
+    assert data.complete
+    commands = [m for _, m in data.topic("/hal/drive/command") if m["command"] == "set_velocity"]
+    assert any(abs(v) > 0.1 for m in commands for v in m["args"])
+
+
+def test_a_robot_that_goes_quiet_is_a_fault_the_run_stops_and_says_which_topic(tmp_path):
+    server = serve(72, "--seed", "1", "--duration", "60")
+    trace = tmp_path / "quiet.mcap"
+    run = subprocess.Popen(
+        [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "60", "--trace", str(trace), "--json", "-q"],
+        env=ros_env(72),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        time.sleep(12)  # the run is ticking by now
+        server.send_signal(signal.SIGSTOP)  # the robot hangs: no message on any topic
+        _, err = run.communicate(timeout=60)
+    finally:
+        server.send_signal(signal.SIGCONT)
+        stop(server)
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 3, err[-2000:]
+    fault = [ln for ln in err.splitlines() if ln.startswith("fault: ")]
+    assert len(fault) == 1 and "stale" in fault[0] and "/" in fault[0]
+    data = read_trace(trace)
+    assert data.complete and data.events()[-1]["outcome"] == "fault"
+    stops = [m for _, m in data.topic("/hal/drive/command") if m["command"] == "stop"]
+    assert stops  # the drive was told to stop on the way out
+
+
+def test_no_robot_on_the_domain_is_one_clear_line_not_a_hang(tmp_path):
+    started = time.monotonic()
+    done = subprocess.run(
+        [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "5", "--no-trace", "-q"],
+        env=ros_env(73),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 3 and "Traceback" not in done.stderr
+    fault = [ln for ln in done.stderr.splitlines() if ln.startswith("fault: no message on ")]
+    assert len(fault) == 1 and "/odom" in fault[0] and time.monotonic() - started < 40
