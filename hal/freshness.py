@@ -59,8 +59,8 @@ class FreshnessWatch:
             src = self._sources.get(name)
             if src is None:
                 src = self._sources[name] = _Source(since=now)
-            last = src.arrived if src.count else src.since
-            src.worst_gap_s = max(src.worst_gap_s, now - last)
+            if src.count:  # between two readings (the wait for the first one is the check's business)
+                src.worst_gap_s = max(src.worst_gap_s, now - src.arrived)
             if stamp is None or src.stamp is None or stamp != src.stamp:
                 src.advanced = now
             src.arrived, src.stamp = now, stamp

@@ -58,6 +58,11 @@ class RosClock:
         self.watch_s = watch_s
         self._start = self._ros()
 
+    @property
+    def origin(self) -> float:
+        """The ROS time (s) at which this clock reads 0."""
+        return self._start
+
     def _ros(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
@@ -75,11 +80,15 @@ class RosClock:
             time.sleep(min(0.002, max(t - now, 0.0)))
 
 
+STAMP_TRUST_S = 1.0  # a header stamp this close to the arrival time is taken as the reading's time
+
+
 @dataclass
 class _Latest:
     msg: Any = None
-    t: float = -math.inf  # HAL clock at arrival
+    t: float = -math.inf  # HAL clock: when the reading was taken (its header stamp), else when it arrived
     seq: int = 0
+    arrived: float = -math.inf  # HAL clock: when it arrived
 
 
 class RosLink:
@@ -102,10 +111,8 @@ class RosLink:
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name="ros2-spin", daemon=True)
         self._thread.start()
-        self._sim_time = self._wait_for_clock_publisher(1.0)
-        if self._sim_time:
-            self.node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-            self._wait(lambda: self.node.get_clock().now().nanoseconds > 0, 2.0)
+        self._sim_time = False
+        self._parameter = Parameter
         self.clock = RosClock(self.node)
         where = f"the ROS 2 robot{' ' + namespace if namespace else ''}"
         self.freshness = FreshnessWatch(profile.freshness.max_age_s, where)
@@ -126,9 +133,6 @@ class RosLink:
             time.sleep(0.01)
         return ready()
 
-    def _wait_for_clock_publisher(self, seconds: float) -> bool:
-        return self._wait(lambda: self.node.count_publishers("/clock") > 0, seconds)
-
     def topic(self, name: str) -> str:
         """The resolved name of a topic, for messages a user reads."""
         return self.node.resolve_topic_name(name)
@@ -140,11 +144,16 @@ class RosLink:
         self.freshness.expect(resolved, self.clock.now(), max_age_s)
 
         def arrived(msg: Any) -> None:
-            t = self.clock.now()
-            entry = self.latest[name]
-            entry.msg, entry.t, entry.seq = msg, t, entry.seq + 1
+            now = self.clock.now()
             header = getattr(msg, "header", None)
-            self.freshness.seen(resolved, t, stamp_s(header) if header is not None else None)
+            stamp = stamp_s(header) if header is not None else None
+            taken = now
+            if stamp:  # the publisher's clock, when it agrees with ours (one machine, or synced clocks)
+                taken_at = stamp - self.clock.origin
+                taken = taken_at if 0 <= now - taken_at <= STAMP_TRUST_S else now
+            entry = self.latest[name]
+            entry.msg, entry.t, entry.seq, entry.arrived = msg, taken, entry.seq + 1, now
+            self.freshness.seen(resolved, now, stamp)
 
         self.node.create_subscription(msg_type, name, arrived, self.sensor_qos)
 
@@ -154,6 +163,8 @@ class RosLink:
     def wait_for_all(self) -> None:
         """Wait up to the profile's `connect_s` for the first message on every subscribed topic."""
         if self._wait(lambda: all(e.seq for e in self.latest.values()), self.spec.connect_s):
+            if self.node.count_publishers("/clock") > 0:  # discovery is done by now: the robot runs on sim time
+                self._follow_sim_time()
             return
         missing = sorted(self.topic(name) for name, e in self.latest.items() if not e.seq)
         self.close()
@@ -161,6 +172,16 @@ class RosLink:
             f"no message on {', '.join(missing)} within {self.spec.connect_s:g} s (is the robot up, on this "
             "ROS_DOMAIN_ID? `ros2 topic list` shows what is published)"
         )
+
+    def _follow_sim_time(self) -> None:
+        """Switch the node to `/clock`, re-base the HAL clock on it and wait for readings stamped in it."""
+        self.node.set_parameters([self._parameter("use_sim_time", self._parameter.Type.BOOL, True)])
+        self._wait(lambda: self.node.get_clock().now().nanoseconds > 0, self.spec.connect_s)
+        self._sim_time = True
+        self.clock._start = self.clock._ros()
+        seen = {name: e.seq for name, e in self.latest.items()}
+        self.freshness.restart(self.clock.now())
+        self._wait(lambda: all(e.seq > seen[n] for n, e in self.latest.items()), self.spec.connect_s)
 
     def message(self, name: str) -> _Latest:
         """The newest message of a subscribed topic, with its arrival time."""

@@ -60,7 +60,7 @@ def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_e
     trace = tmp_path / "ros2.mcap"
     try:
         done = subprocess.run(
-            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "40", "--trace", str(trace), "--json", "-q"],
+            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "45", "--trace", str(trace), "--json", "-q"],
             env=ros_env(71),
             capture_output=True,
             text=True,
@@ -71,8 +71,8 @@ def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_e
     assert done.returncode in (0, 1), done.stderr[-3000:]
     assert "Traceback" not in done.stderr + served_err
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert summary["outcome"] == "round_end" and summary["ticks"] >= 350
-    assert summary["link"]["freshness"]["/odom"]["readings"] > 500  # 20 a second for 40 s
+    assert summary["outcome"] == "round_end" and summary["ticks"] >= 400
+    assert summary["link"]["freshness"]["/odom"]["readings"] > 600  # 20 a second for 45 s
     reached = "success" in statuses_of(trace, "FollowPath")
     collected = "success" in statuses_of(trace, "GraspBlock")
     assert reached or collected
@@ -122,3 +122,21 @@ def test_no_robot_on_the_domain_is_one_clear_line_not_a_hang(tmp_path):
     assert done.returncode == 3 and "Traceback" not in done.stderr
     fault = [ln for ln in done.stderr.splitlines() if ln.startswith("fault: no message on ")]
     assert len(fault) == 1 and "/odom" in fault[0] and time.monotonic() - started < 40
+
+
+def test_with_sim_time_the_run_follows_the_robots_clock():
+    server = serve(74, "--seed", "1", "--duration", "60", "--sim-time")
+    try:
+        done = subprocess.run(
+            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "8", "--no-trace", "--json", "-q"],
+            env=ros_env(74),
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        stop(server)
+    assert done.returncode in (0, 1), done.stderr[-2000:]
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert summary["link"]["sim_time"] is True
+    assert summary["outcome"] == "round_end" and summary["ticks"] >= 75
