@@ -138,6 +138,15 @@ class RetryFields(NodeFields):
     child: Node
 
 
+class RecoveryFields(NodeFields):
+    """Run the child; when it fails, run `recover` and try the child again, `retries` times in all
+    (Nav2's RecoveryNode). It stands for retry(selector(child, sequence "recover"(recover, fail)))."""
+
+    retries: int = Field(ge=1)
+    child: Node
+    recover: Node
+
+
 class RepeatFields(NodeFields):
     """Run the child again after each success, `times` successes in all (-1: for ever)."""
 
@@ -201,5 +210,6 @@ NODE_FIELDS: dict[str, type[NodeFields]] = {
     **DECORATORS,
     "condition": ConditionFields,
     "subtree": SubtreeFields,
+    "recovery": RecoveryFields,
 }
 SPECIAL_KINDS = ("set",)  # `set: {key: value | {expr: "..."}}`: its keys are blackboard keys

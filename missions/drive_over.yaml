@@ -9,6 +9,7 @@ round: {duration_s: 600, deploy_before_end_s: 60}
 
 params:
   blocks_per_wall: {type: int, default: 6, min: 1, max: 8, description: blocks that make the wall}
+  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
 
 include: [shared/common.yaml]
 
@@ -40,26 +41,21 @@ subtrees:
         name: wall construction
         children:
           - ChooseSite: {drive_out: 0.5}
-          - retry:
-              attempts: 4
+          - recovery:
+              retries: 4
               child:
-                selector:
-                  memory: true
+                sequence:
+                  name: go to the site
+                  memory: false
                   children:
-                    - sequence:
-                        name: go to the site
-                        memory: false
-                        children:
-                          - inverter: {child: DetectCollision}
-                          - sequence:
-                              children:
-                                - PlanPath: {planner: rrt, avoid_blocks: true}
-                                - FollowPath: {max_speed: 0.25}
-                                - TurnToGoal
+                    - inverter: {child: DetectCollision}
                     - sequence:
                         children:
-                          - subtree: collision state
-                          - fail
+                          - PlanPath: {planner: rrt, avoid_blocks: true}
+                          - FollowPath: {max_speed: 0.25}
+                          - TurnToGoal
+              recover:
+                subtree: collision state
           - ReleaseChannel: {distance: 0.45}
           - set: {towers_built: {expr: towers_built + 1}}
           - log: "wall {towers_built} laid"
@@ -109,38 +105,32 @@ tree:
                             - subtree: drive-over collection
                             - sequence:
                                 children:
-                                  - set: {collect_after_s: {expr: round_elapsed_s + 12}}
+                                  - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                                   - fail
                 - sequence:
                     name: explore
                     children:
                       - ChooseExplorationGoal
-                      - retry:
-                          attempts: 3
+                      - recovery:
+                          retries: 3
                           child:
+                            sequence:
+                              name: plan and follow
+                              memory: false
+                              children:
+                                - inverter: {child: DetectCollision}
+                                - sequence:
+                                    children:
+                                      - PlanPath: {planner: rrt, avoid_blocks: true}
+                                      - FollowPath: {max_speed: 0.3}
+                          recover:
                             selector:
-                              memory: true
                               children:
                                 - sequence:
-                                    name: plan and follow
-                                    memory: false
                                     children:
-                                      - inverter: {child: DetectCollision}
-                                      - sequence:
-                                          children:
-                                            - PlanPath: {planner: rrt, avoid_blocks: true}
-                                            - FollowPath: {max_speed: 0.3}
-                                - sequence:
-                                    name: recover
-                                    children:
-                                      - selector:
-                                          children:
-                                            - sequence:
-                                                children:
-                                                  - condition: collision
-                                                  - subtree: collision state
-                                            - RecoverFromCollision: {back_up: 0.0}
-                                      - fail
+                                      - condition: collision
+                                      - subtree: collision state
+                                - RecoverFromCollision: {back_up: 0.0}
                 - sequence:
                     name: nowhere to go
                     children:  # no goal or no plan from here: back off, turn, and choose again

@@ -9,6 +9,10 @@ round: {duration_s: 600, deploy_before_end_s: 60}
 
 params:
   blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
+  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
+  release_lost_at_deploy_s: {type: float, default: 30.0, min: 0, unit: s, description: "at deploy time, lost this long: release where the robot stands"}
+  release_lost_s: {type: float, default: 90.0, min: 0, unit: s, description: "with a full hopper, lost this long: release where the robot stands"}
+  wall_timeout_s: {type: float, default: 40.0, min: 1, unit: s, description: "leave a wall after following it this long (one can circle an island for ever)"}
 
 include: [shared/collect.yaml]
 
@@ -62,7 +66,7 @@ tree:
                                   - subtree: shelter construction
                             - sequence:  # lost for long: a tower anywhere beats none
                                 children:
-                                  - condition: localization_lost_s > 30
+                                  - condition: localization_lost_s > params.release_lost_at_deploy_s
                                   - subtree: release here
                 - sequence:
                     name: keep the tower standing
@@ -81,7 +85,7 @@ tree:
                                   - subtree: shelter construction
                             - sequence:  # lost for long: a tower anywhere beats none
                                 children:
-                                  - condition: localization_lost_s > 90
+                                  - condition: localization_lost_s > params.release_lost_s
                                   - subtree: release here
                 - sequence:
                     name: collect
@@ -97,7 +101,7 @@ tree:
                             - sequence:
                                 children:
                                   - GiveUpBlock
-                                  - set: {collect_after_s: {expr: round_elapsed_s + 12}}
+                                  - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                                   - MoveArm: {pose: stow}
                                   - fail
                 - sequence:
@@ -114,7 +118,7 @@ tree:
                             - DetectCollision
                             - subtree: collision state
                       - timeout:
-                          seconds: 40  # a wall follower can circle one island for ever: leave it now and then
+                          seconds: "${params.wall_timeout_s}"
                           child:
                             selector:
                               children:

@@ -11,6 +11,7 @@ round: {duration_s: 600, deploy_before_end_s: 60}
 
 params:
   blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
+  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
 
 include: [shared/collect.yaml]
 
@@ -80,7 +81,7 @@ tree:
                                 name: give this block a rest
                                 children:
                                   - GiveUpBlock
-                                  - set: {collect_after_s: {expr: round_elapsed_s + 12}}
+                                  - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                                   - MoveArm: {pose: stow}
                                   - fail
                 - sequence:
@@ -92,32 +93,26 @@ tree:
                     name: explore
                     children:
                       - ChooseExplorationGoal
-                      - retry:
-                          attempts: 3
+                      - recovery:
+                          retries: 3
                           child:
-                            selector:
-                              memory: true
+                            sequence:
+                              name: plan and follow
+                              memory: false
                               children:
+                                - inverter: {child: DetectCollision}
                                 - sequence:
-                                    name: plan and follow
-                                    memory: false
                                     children:
-                                      - inverter: {child: DetectCollision}
-                                      - sequence:
-                                          children:
-                                            - PlanPath: {planner: rrt, avoid_blocks: true}
-                                            - FollowPath: {max_speed: 0.3}
-                                - sequence:
-                                    name: recover
+                                      - PlanPath: {planner: rrt, avoid_blocks: true}
+                                      - FollowPath: {max_speed: 0.3}
+                          recover:
+                            selector:
+                              children:
+                                - sequence:  # after a bump: back up, turn, re-localize
                                     children:
-                                      - selector:
-                                          children:
-                                            - sequence:  # after a bump: back up, turn, re-localize
-                                                children:
-                                                  - condition: collision
-                                                  - subtree: collision state
-                                            - RecoverFromCollision: {back_up: 0.0}  # else turn only
-                                      - fail
+                                      - condition: collision
+                                      - subtree: collision state
+                                - RecoverFromCollision: {back_up: 0.0}  # else turn only
                 - sequence:
                     name: nowhere to go
                     children:  # no goal or no plan from here: back off, turn, and choose again

@@ -338,3 +338,31 @@ def test_same_mission_same_trace(tmp_path):
     for topic in ("/shelterbot/status", "/shelterbot/blackboard", "/log"):
         assert ta.topic(topic) == tb.topic(topic)
     assert len(ta.topic("/shelterbot/status")) > 20
+
+
+@pytest.mark.parametrize(("retries", "outcome", "recovered"), [(3, "success", 1), (1, "failure", 1)])
+def test_recovery_runs_the_recovery_after_a_failure_and_tries_the_child_again(tmp_path, retries, outcome, recovered):
+    result, engine = run(
+        tmp_path,
+        f"""
+  recovery:
+    retries: {retries}
+    child: {{condition: done}}
+    recover: {{set: {{done: true, count: {{expr: count + 1}}}}}}
+""",
+    )
+    assert result.outcome == outcome and engine.board.get("count") == recovered
+    assert [n.kind for n in engine.built.specs] == ["retry", "selector", "condition", "sequence", "set", "fail"]
+
+
+def test_recovery_gives_up_after_its_retries_when_the_recovery_does_not_help(tmp_path):
+    result, engine = run(
+        tmp_path,
+        """
+  recovery:
+    retries: 3
+    child: {condition: done}
+    recover: {set: {count: {expr: count + 1}}}
+""",
+    )
+    assert result.outcome == "failure" and engine.board.get("count") == 3

@@ -109,3 +109,15 @@ def test_billion_laughs_is_refused(tmp_path):
     with pytest.raises(UserError) as info:
         load_mission(path)
     assert "too-large" in [d.kind for d in info.value.diagnostics]
+
+
+def test_a_mistake_inside_a_recovery_is_reported_where_it_was_written(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "mission: m\ntree:\n  recovery:\n    retries: 2\n"
+        "    child: {condition: nosuch}\n    recover: {Nosuchleaf: {}}\n"
+    )
+    with pytest.raises(UserError) as info:
+        load_mission(path)
+    where = {(d.location.line, d.kind) for d in info.value.diagnostics}
+    assert (5, "bad-expression") in where and (6, "unknown-node") in where

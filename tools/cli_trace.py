@@ -152,11 +152,14 @@ def trace_diff(
     a: Annotated[Path, typer.Argument(help="the first trace")],
     b: Annotated[Path, typer.Argument(help="the second trace")],
     blackboard: Annotated[bool, typer.Option(help="compare blackboard writes too")] = True,
+    names: Annotated[
+        bool, typer.Option(help="compare node names too (--no-names: a refactor that renamed nodes still agrees)")
+    ] = True,
 ) -> None:
     """The first tick where two runs diverge, and how. Exit status 1 when they do."""
     from .trace_report import first_divergence
 
-    found = first_divergence(_read(a), _read(b), blackboard=blackboard)
+    found = first_divergence(_read(a), _read(b), blackboard=blackboard, names=names)
     if found is None:
         out.print("the two runs agree at every tick")
         return

@@ -119,12 +119,17 @@ def _by_tick(data: TraceData, topic: str) -> dict[int, dict]:
     return out
 
 
-def first_divergence(a: TraceData, b: TraceData, blackboard: bool = True) -> Divergence | None:
+def first_divergence(a: TraceData, b: TraceData, blackboard: bool = True, names: bool = True) -> Divergence | None:
     """The first tick where two runs' trees did something different (statuses or which nodes were
-    ticked) or, with `blackboard`, wrote different values; None when they agree to the shorter's end."""
+    ticked) or, with `blackboard`, wrote different values; None when they agree to the shorter's end.
+    The trees must have the same shape: kinds and parents, and with `names` the nodes' names."""
     ta, tb = Timeline.of(a), Timeline.of(b)
-    shape_a = [[(n["name"], n["kind"], n["parent"]) for n in t["nodes"]] for t in a.trees()]
-    shape_b = [[(n["name"], n["kind"], n["parent"]) for n in t["nodes"]] for t in b.trees()]
+
+    def shape(n: dict) -> tuple:
+        return (n["name"] if names else "", n["kind"], n["parent"])
+
+    shape_a = [[shape(n) for n in t["nodes"]] for t in a.trees()]
+    shape_b = [[shape(n) for n in t["nodes"]] for t in b.trees()]
     if shape_a[:1] != shape_b[:1]:
         return Divergence(0, "tree", ["the two runs ran different trees"])
     boards_a = _by_tick(a, TOPIC_BLACKBOARD) if blackboard else {}

@@ -17,7 +17,7 @@ from ..model import (
     SPECIAL_KINDS,
 )
 from ..registry import Leaf
-from .specs import NodeSpec, _annotation, _complete, _Scope
+from .specs import NodeSpec, _annotation, _complete, _llist, _lmap, _Scope
 
 
 class Nodes:
@@ -54,6 +54,8 @@ class Nodes:
             return self.assignment(raw_value, raw, loc, scope)
         if kind == "subtree":
             return self.subtree_use(raw_value, raw, loc, scope)
+        if kind == "recovery":
+            return self.recovery(raw_value, loc, scope)
         if kind in self.leaf_kinds:
             return self.leaf(kind, raw_value, raw, loc, scope)
         choices = [*NODE_FIELDS, *SPECIAL_KINDS, *self.leaf_kinds]
@@ -62,7 +64,9 @@ class Nodes:
         self.error(loc, "unknown-node", f"unknown {label} '{kind}'", hint)
         return None
 
-    def fields(self, kind: str, value: Any, loc: Location, scope: _Scope) -> tuple[LMap | None, dict | None]:
+    def fields(
+        self, kind: str, value: Any, loc: Location, scope: _Scope, skip: tuple[str, ...] = ("children", "child")
+    ) -> tuple[LMap | None, dict | None]:
         if not isinstance(value, LMap):
             self.error(
                 loc,
@@ -72,10 +76,25 @@ class Nodes:
             )
             return None, None
         failures = self.substitution_failures
-        value = self.substitute(value, scope, skip=("children", "child"))
+        value = self.substitute(value, scope, skip=skip)
         if self.substitution_failures > failures:
             return value, None
         return value, self.validate(NODE_FIELDS[kind], value, f"'{kind}'")
+
+    def recovery(self, value: Any, loc: Location, scope: _Scope) -> NodeSpec | None:
+        """`recovery` written out as the nodes it stands for, each checked where the user wrote it."""
+        value, checked = self.fields("recovery", value, loc, scope, skip=("child", "recover"))
+        if value is None or checked is None or not _complete(NODE_FIELDS["recovery"], checked):
+            return None
+        recover_loc = loc_of(value, "recover", loc)
+        steps = _llist([value["recover"], "fail"], [recover_loc, recover_loc], recover_loc)
+        recover = _lmap({"sequence": _lmap({"name": "recover", "children": steps}, recover_loc)}, recover_loc)
+        options = _llist([value["child"], recover], [loc_of(value, "child", loc), recover_loc], loc)
+        selector = _lmap({"selector": _lmap({"memory": True, "children": options}, loc)}, loc)
+        retry = {"attempts": checked["retries"], "child": selector}
+        if checked.get("name"):
+            retry["name"] = checked["name"]
+        return self.node(_lmap({"retry": _lmap(retry, loc)}, loc), loc, scope)
 
     def branch(self, kind: str, value: Any, loc: Location, scope: _Scope) -> NodeSpec | None:
         value, checked = self.fields(kind, value, loc, scope)

@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import BaseModel, TypeAdapter
 
 from ...common.errors import Location
-from ...common.yamlsrc import LMap
+from ...common.yamlsrc import LList, LMap
 from ...hal.profiles import RobotProfile
 from ..blackboard import KeyDecl
 from ..expressions import Expression
@@ -153,6 +153,12 @@ def _lmap(items: dict, loc: Location, value_loc: Location | None = None) -> LMap
     out.loc = loc
     out.key_loc = {k: loc for k in items}
     out.val_loc = {k: value_loc or loc for k in items}
+    return out
+
+
+def _llist(items: list, item_locs: list[Location], loc: Location) -> LList:
+    out = LList(items)
+    out.loc, out.item_loc = loc, item_locs
     return out
 
 

@@ -64,33 +64,27 @@ subtrees:
         children:
           - MoveArm: {pose: stow}
           - ChooseSite
-          - retry:
-              attempts: 4
+          - recovery:
+              retries: 4
               child:
-                selector:
-                  memory: true
+                sequence:
+                  name: go to the site
+                  memory: false
                   children:
+                    - inverter: {child: DetectCollision}
                     - sequence:
-                        name: go to the site
-                        memory: false
                         children:
-                          - inverter: {child: DetectCollision}
-                          - sequence:
-                              children:
-                                - PlanPath: {planner: rrt, avoid_blocks: true}
-                                - FollowPath: {max_speed: 0.25}
-                                - TurnToGoal
-                    - sequence:
-                        name: recover
+                          - PlanPath: {planner: rrt, avoid_blocks: true}
+                          - FollowPath: {max_speed: 0.25}
+                          - TurnToGoal
+              recover:
+                selector:
+                  children:
+                    - sequence:  # after a bump: back up, turn, re-localize
                         children:
-                          - selector:
-                              children:
-                                - sequence:  # after a bump: back up, turn, re-localize
-                                    children:
-                                      - condition: collision
-                                      - subtree: collision state
-                                - RecoverFromCollision: {back_up: 0.0}  # blocked, or no plan: turn only (a re-spread cloud maps nothing)
-                          - fail
+                          - condition: collision
+                          - subtree: collision state
+                    - RecoverFromCollision: {back_up: 0.0}  # blocked, or no plan: turn only (a re-spread cloud maps nothing)
           - condition: not lost  # never release where a doubted pose puts the site (a kidnapped robot did, 1.4 m off)
           - DeployTower: {distance: 0.35}
           - log: "tower {towers_built} released"
