@@ -106,16 +106,18 @@ class RunContext:
     rng: np.random.Generator | None = None
     params: dict[str, Any] = field(default_factory=dict)
     prior_map: PriorMap | None = None  # the map the robot is given (no hidden walls, no blocks)
-    _readings: dict[str, tuple[float, Any]] = field(default_factory=dict, repr=False)
+    tick: int | None = None  # the engine's tick, set before each; None outside a run (then the clock's time)
+    _readings: dict[str, tuple[tuple[str, float], Any]] = field(default_factory=dict, repr=False)
 
     def read(self, role: str) -> Any:
-        """A device's reading, taken once per tick and shared by every leaf that asks this tick."""
-        now = self.clock.now()
+        """A device's reading, taken once per tick and shared by every leaf that asks this tick (on a
+        wall clock the time moves during a tick, so the tick, not the time, says which one)."""
+        when = ("tick", self.tick) if self.tick is not None else ("time", self.clock.now())
         cached = self._readings.get(role)
-        if cached is not None and cached[0] == now:
+        if cached is not None and cached[0] == when:
             return cached[1]
         value = need(self.devices.named(role), role).read()
-        self._readings[role] = (now, value)
+        self._readings[role] = (when, value)
         return value
 
     def log(self, level: str, text: str, node: str = "") -> None:

@@ -109,6 +109,7 @@ class Engine:
             rng=self.rng,
             params=mission.params,
             prior_map=self.prior_map,
+            tick=self.ctx.tick if self.ctx is not None else None,
             _readings=readings,
         )
         self.built = build_tree(mission.tree, self.ctx)
@@ -154,6 +155,8 @@ class Engine:
                 values["round_elapsed_s"] = elapsed
                 values["round_remaining_s"] = remaining
                 self.board.set("deploy_due", remaining <= self.mission.round.deploy_before_end_s)
+                assert self.ctx is not None
+                self.ctx.tick = tick
                 ticked = self.built.tick()
                 if self.trace is not None:
                     changes = self.board.take_changes()

@@ -114,3 +114,27 @@ def test_a_leaf_that_exposes_a_skill_takes_its_arguments_from_the_skill_model():
     assert args.skill_params() == PlannerConfig(algorithm="bfs", time_budget_s=0.2)
     with pytest.raises(ValidationError):  # the skill's own limit
         leaves()["Localize"].Args(particles=5)
+
+
+def test_on_a_wall_clock_every_leaf_of_a_tick_gets_the_same_camera_frame():
+    """Time moves during a tick on a real robot: the tick, not the time, keys the shared reading (the
+    localization read the frame first and the block detector, a moment later, got none)."""
+    import time
+
+    from shelterbot.engine.blackboard import Blackboard
+    from shelterbot.hal.clock import WallClock
+
+    class Camera:  # a real camera's read: the newest frame once, then None until the next one
+        reads = 0
+
+        def read(self):
+            self.reads += 1
+            return "frame" if self.reads == 1 else None
+
+    camera = Camera()
+    ctx = RunContext(Blackboard([]), WallClock(), devices=Devices(camera=camera), tick=7)
+    first = ctx.read("camera")
+    time.sleep(0.01)
+    assert ctx.read("camera") == first == "frame" and camera.reads == 1
+    ctx.tick = 8
+    assert ctx.read("camera") is None and camera.reads == 2

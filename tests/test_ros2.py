@@ -56,11 +56,12 @@ def statuses_of(trace: Path, kind: str) -> set[str]:
 
 
 def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_exploration_goal(tmp_path):
-    server = serve(71, "--seed", "1", "--duration", "120")
+    """75 s: the mission's deploy time is its round's last 60 s, and until then it collects."""
+    server = serve(71, "--seed", "1", "--duration", "150")
     trace = tmp_path / "ros2.mcap"
     try:
         done = subprocess.run(
-            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "45", "--trace", str(trace), "--json", "-q"],
+            [*CLI, "run", str(PRIMARY), "--hal", "ros2", "--duration", "75", "--trace", str(trace), "--json", "-q"],
             env=ros_env(71),
             capture_output=True,
             text=True,
@@ -71,8 +72,8 @@ def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_e
     assert done.returncode in (0, 1), done.stderr[-3000:]
     assert "Traceback" not in done.stderr + served_err
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert summary["outcome"] == "round_end" and summary["ticks"] >= 400
-    assert summary["link"]["freshness"]["/odom"]["readings"] > 600  # 20 a second for 45 s
+    assert summary["outcome"] == "round_end" and summary["ticks"] >= 650
+    assert summary["link"]["freshness"]["/odom"]["readings"] > 1000  # 20 a second for 75 s
     reached = "success" in statuses_of(trace, "FollowPath")
     collected = "success" in statuses_of(trace, "GraspBlock")
     assert reached or collected
