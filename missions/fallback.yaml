@@ -14,7 +14,7 @@ params:
   release_lost_s: {type: float, default: 90.0, min: 0, unit: s, description: "with a full hopper, lost this long: release where the robot stands"}
   wall_timeout_s: {type: float, default: 40.0, min: 1, unit: s, description: "leave a wall after following it this long (one can circle an island for ever)"}
 
-include: [shared/collect.yaml]
+include: [shared/tasks.yaml]
 
 blackboard:
   pose_cov: {type: list}
@@ -68,11 +68,7 @@ tree:
                                 children:
                                   - condition: localization_lost_s > params.release_lost_at_deploy_s
                                   - subtree: release here
-                - sequence:
-                    name: keep the tower standing
-                    children:  # a tower stands: a part load released beside it risks it for nothing (one knocked the first over: traced)
-                      - condition: deploy_due and towers_built > 0 and blocks_stored < params.blocks_per_tower
-                      - Drive: {seconds: 2}  # stand still
+                - subtree: keep the tower standing
                 - sequence:
                     name: construct
                     children:
@@ -87,28 +83,8 @@ tree:
                                 children:
                                   - condition: localization_lost_s > params.release_lost_s
                                   - subtree: release here
-                - sequence:
-                    name: collect
-                    children:
-                      - condition: not deploy_due and round_elapsed_s >= collect_after_s
-                      - DetectBlocks
-                      - BlockAwayFromSite
-                      - BlockNotGivenUp  # failed twice already: find another
-                      - selector:
-                          memory: true
-                          children:
-                            - subtree: block collection
-                            - sequence:
-                                children:
-                                  - GiveUpBlock
-                                  - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
-                                  - MoveArm: {pose: stow}
-                                  - fail
-                - sequence:
-                    name: fetch
-                    children:
-                      - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
-                      - subtree: fetch a block seen before
+                - subtree: collect
+                - subtree: fetch
                 - selector:
                     name: wall following
                     children:

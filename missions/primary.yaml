@@ -13,7 +13,7 @@ params:
   blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
   rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
 
-include: [shared/collect.yaml]
+include: [shared/tasks.yaml]
 
 fallback:
   mission: fallback.yaml
@@ -56,39 +56,14 @@ tree:
                     children:
                       - condition: deploy_due and blocks_stored > 0 and towers_built == 0
                       - subtree: shelter construction
-                - sequence:
-                    name: keep the tower standing
-                    children:  # a tower stands: a part load released beside it risks it for nothing (one knocked the first over: traced)
-                      - condition: deploy_due and towers_built > 0 and blocks_stored < params.blocks_per_tower
-                      - Drive: {seconds: 2}  # stand still
+                - subtree: keep the tower standing
                 - sequence:
                     name: construct
                     children:
                       - condition: blocks_stored >= params.blocks_per_tower
                       - subtree: shelter construction
-                - sequence:
-                    name: collect
-                    children:
-                      - condition: not deploy_due and round_elapsed_s >= collect_after_s
-                      - DetectBlocks
-                      - BlockAwayFromSite  # not the tower already standing at the site
-                      - BlockNotGivenUp  # failed twice already: find another
-                      - selector:
-                          memory: true  # a collection once started finishes, or gives up
-                          children:
-                            - subtree: block collection
-                            - sequence:
-                                name: give this block a rest
-                                children:
-                                  - GiveUpBlock
-                                  - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
-                                  - MoveArm: {pose: stow}
-                                  - fail
-                - sequence:
-                    name: fetch
-                    children:
-                      - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
-                      - subtree: fetch a block seen before
+                - subtree: collect
+                - subtree: fetch
                 - sequence:
                     name: explore
                     children:

@@ -1,0 +1,50 @@
+# The task branches the primary and fallback missions share: whatever moves the robot, it keeps a
+# standing tower safe at deploy time, collects the blocks it sees and fetches those it saw before.
+# The including mission declares `blocks_per_tower` and `rest_after_failure_s` under params and
+# `collect_after_s` and `lost` on its blackboard.
+description: The task branches shared by the primary and fallback missions.
+
+include: [collect.yaml]
+
+subtrees:
+  keep the tower standing:
+    description: At deploy time with a tower standing, stand still rather than release a part load beside it.
+    tree:
+      sequence:
+        name: keep the tower standing
+        children:
+          - condition: deploy_due and towers_built > 0 and blocks_stored < params.blocks_per_tower
+          - Drive: {seconds: 2}  # stand still
+
+  collect:
+    description: >-
+      Collect a block in view (not one at a tower, not one given up twice); after a failure, rest it
+      and do something else for `rest_after_failure_s`.
+    tree:
+      sequence:
+        name: collect
+        children:
+          - condition: not deploy_due and round_elapsed_s >= collect_after_s
+          - DetectBlocks
+          - BlockAwayFromSite  # not the tower already standing at the site
+          - BlockNotGivenUp  # failed twice already: find another
+          - selector:
+              memory: true  # a collection once started finishes, or gives up
+              children:
+                - subtree: block collection
+                - sequence:
+                    name: give this block a rest
+                    children:
+                      - GiveUpBlock
+                      - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
+                      - MoveArm: {pose: stow}
+                      - fail
+
+  fetch:
+    description: While localized, fetch a block seen before and left (the block memory).
+    tree:
+      sequence:
+        name: fetch
+        children:
+          - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
+          - subtree: fetch a block seen before
