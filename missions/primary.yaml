@@ -70,16 +70,7 @@ tree:
                       - ChooseExplorationGoal
                       - recovery:
                           retries: 3
-                          child:
-                            sequence:
-                              name: plan and follow
-                              memory: false
-                              children:
-                                - inverter: {child: DetectCollision}
-                                - sequence:
-                                    children:
-                                      - PlanPath: {planner: rrt, avoid_blocks: true}
-                                      - FollowPath: {max_speed: 0.3}
+                          child: {subtree: plan and follow}
                           recover:
                             selector:
                               children:

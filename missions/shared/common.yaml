@@ -46,6 +46,23 @@ subtrees:
                           - TurnToGoal
                           - DetectBlocks
 
+  plan and follow:
+    description: >-
+      Plan to the goal (RRT round the loose blocks seen) and follow the path, checking for a bump
+      every tick; fails on a bump, a failed plan, or a path it cannot follow.
+    params:
+      max_speed: {type: float, default: 0.3, min: 0.05, max: 0.5, unit: m/s, description: top forward speed}
+    tree:
+      sequence:
+        name: plan and follow
+        memory: false  # the bump check first, every tick; the drive resumes where it was
+        children:
+          - inverter: {child: DetectCollision}
+          - sequence:
+              children:
+                - PlanPath: {planner: rrt, avoid_blocks: true}
+                - FollowPath: {max_speed: "${args.max_speed}"}
+
   collision state:
     description: Back up, turn to a random heading, and spread the filter round its estimate.
     tree:
