@@ -196,3 +196,33 @@ def test_the_page_follows_a_mission_switch_and_a_trace_without_a_map(tmp_path):
             assert errors == []
         finally:
             browser.close()
+
+
+def test_diff_behaviour_proves_a_refactor_that_reshaped_the_tree(run, tmp_path):
+    """The explore branch written out by hand instead of through the plan-and-follow subtree: the
+    trees differ (a subtree node fewer), what the robot did does not."""
+    import shutil
+
+    folder = tmp_path / "missions"
+    shutil.copytree(PRIMARY.parent, folder)
+    inlined = folder / "primary.yaml"
+    text = inlined.read_text()
+    assert "child: {subtree: plan and follow}" in text
+    inlined.write_text(
+        text.replace(
+            "child: {subtree: plan and follow}",
+            "child: {sequence: {name: plan and follow, memory: false, children: [{inverter: {child: DetectCollision}},"
+            " {sequence: {children: [{PlanPath: {planner: rrt, avoid_blocks: true}},"
+            " {FollowPath: {max_speed: 0.3}}]}}]}}",
+        )
+    )
+    trace = tmp_path / "inlined.mcap"
+    args = ["sim", str(inlined), "--duration", "40", "--seed", "3", "--trace", str(trace), "--quiet"]
+    assert runner.invoke(app, args).exit_code in (0, 1)
+    shaped = runner.invoke(app, ["trace", "diff", str(run), str(trace)])
+    assert shaped.exit_code == 1 and "different trees" in shaped.output
+    same = runner.invoke(app, ["trace", "diff", "--behaviour", str(run), str(trace)])
+    assert same.exit_code == 0 and "behave the same" in same.output
+    other = _sim(tmp_path, "other", seed=5)
+    differs = runner.invoke(app, ["trace", "diff", "--behaviour", str(run), str(other)])
+    assert differs.exit_code == 1 and "behaviour" in differs.output

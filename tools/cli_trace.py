@@ -155,11 +155,23 @@ def trace_diff(
     names: Annotated[
         bool, typer.Option(help="compare node names too (--no-names: a refactor that renamed nodes still agrees)")
     ] = True,
+    behaviour: Annotated[
+        bool,
+        typer.Option(
+            "--behaviour", help="compare only what the runs did (blackboard, true pose, commands), not the trees"
+        ),
+    ] = False,
 ) -> None:
     """The first tick where two runs diverge, and how. Exit status 1 when they do."""
-    from .trace_report import first_divergence
+    from .trace_report import first_behaviour_difference, first_divergence
 
-    found = first_divergence(_read(a), _read(b), blackboard=blackboard, names=names)
+    if behaviour:
+        found = first_behaviour_difference(_read(a), _read(b))
+        if found is None:
+            out.print("the two runs behave the same: blackboard, true pose and every command agree")
+            return
+    else:
+        found = first_divergence(_read(a), _read(b), blackboard=blackboard, names=names)
     if found is None:
         out.print("the two runs agree at every tick")
         return

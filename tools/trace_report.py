@@ -119,6 +119,27 @@ def _by_tick(data: TraceData, topic: str) -> dict[int, dict]:
     return out
 
 
+BEHAVIOUR_TOPICS = (TOPIC_BLACKBOARD, "/sim/pose", "/hal/drive/command", "/hal/arm/command", "/hal/hopper/command")
+
+
+def first_behaviour_difference(a: TraceData, b: TraceData) -> Divergence | None:
+    """The first message where two runs did something different, whatever their trees' shapes: the
+    blackboard's values, the simulator's true pose, the commands to the drive, arm and hopper."""
+    rate = float(a.metadata.get("rate_hz", 10.0))
+    for topic in BEHAVIOUR_TOPICS:
+        ma, mb = a.topic(topic), b.topic(topic)
+        if topic == TOPIC_BLACKBOARD:
+            ma = [(t, m.get("values")) for t, m in ma]
+            mb = [(t, m.get("values")) for t, m in mb]
+        for i, (x, y) in enumerate(zip(ma, mb, strict=False)):
+            if x != y:
+                return Divergence(round(x[0] * rate), "behaviour", [f"{topic}: message {i} at {x[0]:.2f} s differs"])
+        if len(ma) != len(mb):
+            end = round(min(ma[-1][0] if ma else 0.0, mb[-1][0] if mb else 0.0) * rate)
+            return Divergence(end, "length", [f"{topic}: {len(ma)} messages against {len(mb)}"])
+    return None
+
+
 def first_divergence(a: TraceData, b: TraceData, blackboard: bool = True, names: bool = True) -> Divergence | None:
     """The first tick where two runs' trees did something different (statuses or which nodes were
     ticked) or, with `blackboard`, wrote different values; None when they agree to the shorter's end.
