@@ -13,6 +13,7 @@ if TYPE_CHECKING:  # annotations only: the engine never imports the skills it ho
 
     from ..behaviours.skills.block_memory import BlockMemory
     from ..behaviours.skills.control import StallDetector
+    from ..behaviours.skills.driving import DriveSkill
     from ..behaviours.skills.localization import ParticleFilter
     from ..behaviours.skills.mapping import RobotMap
     from ..hal.interfaces import (
@@ -84,7 +85,7 @@ class WorldModel:
     depth_frame: CameraFrame | None = None  # the localization's last frame with depth, for mapping
     unmapped_pose: np.ndarray | None = None  # where readings last showed an obstacle the map lacks
     blocks: BlockMemory | None = None  # where blocks have been seen
-    commanded: tuple[float, float] = (0.0, 0.0)  # the last drive command: forward (m/s), turn (rad/s)
+    driving: DriveSkill | None = None  # the drive skill, with the last command it gave
     collision_from: EncoderReading | None = None  # the collision detector's last encoder reading
     stall: StallDetector | None = None
     exploration_goals: list[tuple[float, float]] = field(default_factory=list)

@@ -199,3 +199,35 @@ def test_visual_servoing_gets_the_block_with_half_the_camera_frames_dropped(tmp_
     result = Engine(mission, hal, None, seed=3, prior_map=arena.prior()).run()
     assert result.outcome == "success"
     assert hal.world.hopper.columns == [["green"], []]
+
+
+class _InstantArm:
+    """Servos that are where they were told at once: the grasp skill alone, without py_trees."""
+
+    def __init__(self):
+        self.pulses, self.commands = (0.0, 0.0, 0.0), []
+
+    def command(self, shoulder_us, elbow_us, gripper_us):
+        self.pulses = (shoulder_us, elbow_us, gripper_us)
+        self.commands.append(self.pulses)
+
+    def read(self):
+        from shelterbot.hal.interfaces import ArmState
+
+        return ArmState(0.0, *self.pulses, False)
+
+
+@pytest.mark.parametrize(("held", "events"), [
+    (True, ["running", "running", "lifted", "running", "released"]),
+    (False, ["running", "running", "dropped"]),
+])  # fmt: skip
+def test_the_grasp_skill_closes_lifts_checks_the_jaws_and_releases_over_the_funnel(held, events):
+    from shelterbot.behaviours.skills.grasp import Grasp
+    from shelterbot.hal.profiles import load_profile
+
+    spec, arm = load_profile("rss2015").arm, _InstantArm()
+    grasp = Grasp(arm, spec, hold_s=0.5, now=0.0)
+    got = [grasp.step(t, lambda: held) for t in (0.1, 0.6, 0.7, 0.8, 0.9)[: len(events)]]
+    assert got == events
+    last_gripper = arm.commands[-1][2]
+    assert last_gripper == spec.gripper_open_us  # let go over the funnel, or opened again on a drop

@@ -9,7 +9,7 @@ from ..skills.block_memory import CONTACT
 from ..skills.control import StallDetector
 from ..skills.sensing import wheel_travel
 from .access import block_memory, robot_profile
-from .driving import drive, stop
+from .driving import drive, driving, stop
 from .places import cspace
 
 
@@ -39,7 +39,7 @@ class DetectCollision(Leaf):
             dl, dr = wheel_travel(last, enc, profile)
             measured = (dl + dr) / 2 / (enc.t - last.t)
             measured_turn = (dr - dl) / profile.drive.wheel_base / (enc.t - last.t)
-        forward, turn = ctx.world.commanded
+        forward, turn = driving(ctx).commanded if ctx.devices.drive is not None else (0.0, 0.0)
         stalled = stall.update(enc.t, forward, measured, turn, measured_turn)
         hit = bump.any_front or stalled
         if bump.any_front:

@@ -11,23 +11,11 @@ from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.arm import reach
 from ..skills.control import Pid
+from ..skills.grasp import SETTLE_US, Grasp, pose_target
 from ..skills.vision import detect_blocks
 from .access import robot_profile
 from .driving import drive, stop
 from .places import TOWER_HALF_M, near_a_tower, tower_places
-
-# Arm poses in the robot frame (x forward, z up): the gripper tip's target
-POSES = {
-    "ready": (0.30, 0.03),  # low in front of the base, jaws open round where a block will come
-    "carry": (0.30, 0.35),  # lifted clear of the floor
-    "stow": (0.05, 0.45),  # folded up out of the camera's way
-}
-SETTLE_US = 25.0  # servo read-back this close to the command counts as arrived
-
-
-def pose_target(arm, name: str) -> tuple[float, float]:
-    """The gripper tip's target (x forward, z up, robot frame) for a named pose."""
-    return (arm.funnel_x, arm.funnel_z) if name == "funnel" else POSES[name]
 
 
 class ArmPoseArgs(LeafArgs):
@@ -181,49 +169,24 @@ class GraspBlock(Leaf):
     category = "manipulation"
 
     def start(self) -> None:
-        self.arm = robot_profile(self.ctx).arm
-        self.stage = 0
-        self.stage_t = self.ctx.clock.now()
-        self.held = False
-        self._command("ready", self.arm.gripper_closed_us)
-
-    def _command(self, pose: str, gripper_us: float) -> None:
-        x, z = pose_target(self.arm, pose)
-        p = reach(self.arm, x, z)
-        self.target = (p.shoulder_us, p.elbow_us, gripper_us)
-        need(self.ctx.devices.arm, "arm").command(*self.target)
-
-    def _arrived(self) -> bool:
-        s = need(self.ctx.devices.arm, "arm").read()
-        return all(
-            abs(a - b) < SETTLE_US for a, b in zip((s.shoulder_us, s.elbow_us, s.gripper_us), self.target, strict=True)
-        )
+        arm = need(self.ctx.devices.arm, "arm")
+        self.grasp = Grasp(arm, robot_profile(self.ctx).arm, self.args.hold_s, self.ctx.clock.now())
 
     def step(self) -> Status:
         now = self.ctx.clock.now()
-        if not self._arrived() or now - self.stage_t < (self.args.hold_s if self.stage == 0 else 0.0):
-            return Status.RUNNING
-        if self.stage == 0:  # closed on it: lift
-            self._command("carry", self.arm.gripper_closed_us)
-        elif self.stage == 1:  # lifted: is it still in the jaws?
-            self.held = self.ctx.read("bumpers").gripper
-            if not self.held:
-                self._command("ready", self.arm.gripper_open_us)
-                return Status.FAILURE
+        event = self.grasp.step(now, lambda: self.ctx.read("bumpers").gripper)
+        if event == "dropped":
+            return Status.FAILURE
+        if event == "lifted":
             self._forget_the_block()
-            self._command("funnel", self.arm.gripper_closed_us)
-        elif self.stage == 2:  # over the funnel: let go
-            self._command("funnel", self.arm.gripper_open_us)
-        else:
-            counts = list(self.read("column_counts") or [0, 0])
-            counts[0 if self.read("flipper") == "A" else 1] += 1
-            self.write("column_counts", counts)
-            self.write("blocks_stored", self.read("blocks_stored") + 1)
-            self.write("last_release_s", now)
-            return Status.SUCCESS
-        self.stage += 1
-        self.stage_t = now
-        return Status.RUNNING
+        if event != "released":
+            return Status.RUNNING
+        counts = list(self.read("column_counts") or [0, 0])
+        counts[0 if self.read("flipper") == "A" else 1] += 1
+        self.write("column_counts", counts)
+        self.write("blocks_stored", self.read("blocks_stored") + 1)
+        self.write("last_release_s", now)
+        return Status.SUCCESS
 
     def _forget_the_block(self) -> None:
         """It is in the jaws now, not on the floor: out of the block memory (ahead of the base)."""
