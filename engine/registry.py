@@ -7,16 +7,13 @@ import copy
 import re
 from collections.abc import Mapping
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import py_trees
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from ..hal.freshness import HalFault
 from .context import RunContext
-
-if TYPE_CHECKING:
-    pass
 
 Status = py_trees.common.Status
 

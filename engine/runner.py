@@ -5,6 +5,7 @@ trusted, and on every exit path stops the actuators and closes the trace."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -70,7 +71,6 @@ class Engine:
         self.built: BuiltTree | None = None
         self.board: Blackboard | None = None
         self.ctx: RunContext | None = None
-        self.devices = Devices.of(hal.devices)
 
     def request_stop(self, reason: str = "stop requested") -> None:
         """Ask the loop to stop after the current tick (safe to call from a signal handler)."""
@@ -97,21 +97,22 @@ class Engine:
             decl = self.board.decls.get(key)
             if decl is not None and not decl.builtin:
                 self.board.set(key, value)
-        world = self.ctx.world if self.ctx is not None else WorldModel()  # the filter and map outlive a switch
-        readings = self.ctx._readings if self.ctx is not None else {}  # so does this tick's reading cache
-        self.ctx = RunContext(
-            self.board,
-            self.hal.clock,
-            profile=mission.robot,
-            devices=self.devices,
-            world=world,
-            trace=self.trace,
-            rng=self.rng,
-            params=mission.params,
-            prior_map=self.prior_map,
-            tick=self.ctx.tick if self.ctx is not None else None,
-            _readings=readings,
-        )
+        if self.ctx is None:
+            self.ctx = RunContext(
+                self.board,
+                self.hal.clock,
+                profile=mission.robot,
+                devices=Devices.of(self.hal.devices),
+                world=WorldModel(),
+                trace=self.trace,
+                rng=self.rng,
+                params=mission.params,
+                prior_map=self.prior_map,
+            )
+        else:  # a switch: the world model, the tick and its readings carry over
+            self.ctx = dataclasses.replace(
+                self.ctx, blackboard=self.board, profile=mission.robot, params=mission.params
+            )
         self.built = build_tree(mission.tree, self.ctx)
         self.built.root.setup_with_descendants()
         if self.trace is not None:

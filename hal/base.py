@@ -40,8 +40,14 @@ class Hal:
         return _call_each(self.devices, "stop")
 
     def close(self) -> list[str]:
-        """Stop everything, then close every device; returns what went wrong on the way."""
-        return self.stop_all() + _call_each(self.devices, "close")
+        """Stop everything, close every device, then the link to the robot; returns what went wrong."""
+        try:
+            return self.stop_all() + _call_each(self.devices, "close")
+        finally:
+            self.disconnect()
+
+    def disconnect(self) -> None:
+        """Close the link to the robot (a port, a ROS node), if the backend has one."""
 
 
 def _call_each(devices: dict[str, Any], method: str) -> list[str]:

@@ -95,15 +95,14 @@ class FreshnessWatch:
             return {n: {"readings": s.count, "worst_gap_s": round(s.worst_gap_s, 3)} for n, s in self._sources.items()}
 
 
-def guard_reads(devices: dict[str, Any], clock: Any, max_age_s: float, camera_max_age_s: float) -> None:
-    """Make every device's `read` raise HalFault when its reading is older than the bound at `clock`.
-
-    A camera's None (no new frame) is not a reading and passes; its frames have their own bound."""
+def guard_reads(devices: dict[str, Any], clock: Any, bounds: Any) -> None:
+    """Make every device's `read` raise HalFault when its reading is older than the profile's
+    `freshness` bounds at `clock`. A camera's None (no new frame) is not a reading and passes."""
     for name, device in devices.items():
         read = getattr(device, "read", None)
         if not callable(read):
             continue
-        bound = camera_max_age_s if name == "camera" else max_age_s
+        bound = bounds.camera_max_age_s if name == "camera" else bounds.max_age_s
 
         @functools.wraps(read)
         def fresh_read(*args: Any, _read=read, _name=name, _bound=bound, **kwargs: Any) -> Any:

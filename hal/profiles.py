@@ -123,6 +123,14 @@ class HopperSpec(_Spec):
     door_open_us: float
     flipper_delay_s: float = Field(2.0, ge=0)
 
+    def flipper_us(self, position: str) -> float:
+        """The flipper's pulse (us) for side A or B: `flipper_at` undone."""
+        return self.flipper_a_us if position == "A" else self.flipper_b_us
+
+    def door_us(self, open_: bool) -> float:
+        """The door's pulse (us), open or closed: `door_open_at` undone."""
+        return self.door_open_us if open_ else self.door_closed_us
+
     def flipper_at(self, pulse_us: float) -> str:
         """The flipper position a servo pulse puts it in: the nearer of A and B."""
         return "A" if abs(pulse_us - self.flipper_a_us) <= abs(pulse_us - self.flipper_b_us) else "B"

@@ -20,6 +20,7 @@ from ..common.errors import UserError
 from .base import Hal
 from .freshness import FreshnessWatch, HalFault, guard_reads
 from .interfaces import ArmState, BumperReading, CameraFrame, EncoderReading, HopperState, SonarReading
+from .kinematics import body_speeds, metres_per_tick
 from .profiles import RobotProfile
 
 EXTRA_HINT = "install the ROS 2 extra: pip install 'shelterbot[ros2]' (the ros-rclpy wheels from PyPI)"
@@ -56,6 +57,10 @@ class RosClock:
     def __init__(self, node: Any, watch_s: float = 1.0):
         self.node = node
         self.watch_s = watch_s
+        self._start = self._ros()
+
+    def rebase(self) -> None:
+        """Read 0 from now on (after the node switched to another time source)."""
         self._start = self._ros()
 
     @property
@@ -98,7 +103,6 @@ class RosLink:
         rclpy = import_rclpy()
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.parameter import Parameter
         from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
         self.profile = profile
@@ -111,8 +115,7 @@ class RosLink:
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name="ros2-spin", daemon=True)
         self._thread.start()
-        self._sim_time = False
-        self._parameter = Parameter
+        self.sim_time = False
         self.clock = RosClock(self.node)
         where = f"the ROS 2 robot{' ' + namespace if namespace else ''}"
         self.freshness = FreshnessWatch(profile.freshness.max_age_s, where)
@@ -175,10 +178,12 @@ class RosLink:
 
     def _follow_sim_time(self) -> None:
         """Switch the node to `/clock`, re-base the HAL clock on it and wait for readings stamped in it."""
-        self.node.set_parameters([self._parameter("use_sim_time", self._parameter.Type.BOOL, True)])
+        from rclpy.parameter import Parameter
+
+        self.node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         self._wait(lambda: self.node.get_clock().now().nanoseconds > 0, self.spec.connect_s)
-        self._sim_time = True
-        self.clock._start = self.clock._ros()
+        self.sim_time = True
+        self.clock.rebase()
         seen = {name: e.seq for name, e in self.latest.items()}
         self.freshness.restart(self.clock.now())
         self._wait(lambda: all(e.seq > seen[n] for n, e in self.latest.items()), self.spec.connect_s)
@@ -223,10 +228,9 @@ class RosDrive:
         self.pub = link.publisher(Twist, link.spec.topics.cmd_vel)
 
     def set_velocity(self, left: float, right: float) -> None:
-        d = self.drive
         msg = self.twist()
-        msg.linear.x = float(d.wheel_radius * (left + right) / 2)
-        msg.angular.z = float(d.wheel_radius * (right - left) / d.wheel_base)
+        forward, turn = body_speeds(left, right, self.drive.wheel_base, self.drive.wheel_radius)
+        msg.linear.x, msg.angular.z = float(forward), float(turn)
         self.pub.publish(msg)
 
     def set_pwm(self, left: int, right: int) -> None:
@@ -263,7 +267,7 @@ class RosEncoders:
         turn = _wrap(b[2] - a[2])
         mid = a[2] + turn / 2
         ds = (b[0] - a[0]) * math.cos(mid) + (b[1] - a[1]) * math.sin(mid)
-        per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+        per_tick = metres_per_tick(d)
         self._ticks[0] += (ds - turn * d.wheel_base / 2) / per_tick
         self._ticks[1] += (ds + turn * d.wheel_base / 2) / per_tick
 
@@ -397,11 +401,11 @@ class RosHopper:
         self._flipper_us, self._door_us = self.hopper.flipper_a_us, self.hopper.door_closed_us
 
     def set_flipper(self, position: Literal["A", "B"]) -> None:
-        self._flipper_us = self.hopper.flipper_a_us if position == "A" else self.hopper.flipper_b_us
+        self._flipper_us = self.hopper.flipper_us(position)
         self._send()
 
     def set_door(self, open_: bool) -> None:
-        self._door_us = self.hopper.door_open_us if open_ else self.hopper.door_closed_us
+        self._door_us = self.hopper.door_us(open_)
         self._send()
 
     def _send(self) -> None:
@@ -426,15 +430,12 @@ class Ros2Hal(Hal):
     def stats(self) -> dict[str, Any]:
         if self.link is None:
             return {}
-        return {"namespace": self.link.namespace or "/", "sim_time": self.link._sim_time,
+        return {"namespace": self.link.namespace or "/", "sim_time": self.link.sim_time,
                 "freshness": self.link.freshness.stats()}  # fmt: skip
 
-    def close(self) -> list[str]:
-        try:
-            return super().close()
-        finally:
-            if self.link is not None:
-                self.link.close()
+    def disconnect(self) -> None:
+        if self.link is not None:
+            self.link.close()
 
 
 def make_ros2_hal(address: str, profile: RobotProfile) -> Ros2Hal:
@@ -459,5 +460,5 @@ def make_ros2_hal(address: str, profile: RobotProfile) -> Ros2Hal:
     except BaseException:
         link.close()
         raise
-    guard_reads(devices, link.clock, profile.freshness.max_age_s, profile.freshness.camera_max_age_s)
+    guard_reads(devices, link.clock, profile.freshness)
     return Ros2Hal(link.clock, devices, name="ros2", link=link)

@@ -10,12 +10,15 @@ publishes `/clock` from the simulated world.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from typing import Any
 
+from ..common.messages import stamp
 from ..maps.model import ArenaMap
 from ..sim.faults import Faults
+from .kinematics import dead_reckon, metres_per_tick, wheel_speeds
 from .profiles import RobotProfile
 from .ros2_backend import import_rclpy
 from .sim import make_sim_hal
@@ -23,6 +26,12 @@ from .sim import make_sim_hal
 CMD_TIMEOUT_S = 0.5
 SENSOR_HZ = 20.0
 CAMERA_HZ = 10.0
+
+
+def _set_time(msg: Any, t: float) -> None:
+    """A `builtin_interfaces/Time` set to `t` seconds."""
+    when = stamp(t)
+    msg.sec, msg.nanosec = when["sec"], when["nsec"]
 
 
 class Ros2SimRobot:
@@ -54,7 +63,7 @@ class Ros2SimRobot:
         self.executor.add_node(self.node)
         self._running = True
         self._last_cmd = -math.inf
-        self._odom = [0.0, 0.0, 0.0]
+        self._odom = (0.0, 0.0, 0.0)
         self._last_ticks = None
         self._publishers(qos_profile_sensor_data, QoSProfile(depth=10))
 
@@ -89,9 +98,7 @@ class Ros2SimRobot:
 
     def _on_cmd_vel(self, msg: Any) -> None:
         d = self.profile.drive
-        v, w = msg.linear.x, msg.angular.z
-        left, right = (v - w * d.wheel_base / 2) / d.wheel_radius, (v + w * d.wheel_base / 2) / d.wheel_radius
-        self.devices["drive"].set_velocity(left, right)
+        self.devices["drive"].set_velocity(*wheel_speeds(msg.linear.x, msg.angular.z, d.wheel_base, d.wheel_radius))
         self._last_cmd = self.world.time
 
     def _on_arm(self, msg: Any) -> None:
@@ -107,8 +114,7 @@ class Ros2SimRobot:
     # ---- readings ----------------------------------------------------------------------------
 
     def _header(self, msg: Any, frame: str) -> None:
-        t = self.world.time if self.sim_time else time.time()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t - int(t)) * 1e9)
+        _set_time(msg.header.stamp, self.world.time if self.sim_time else time.time())
         msg.header.frame_id = frame
 
     def _publish_sensors(self) -> None:
@@ -139,20 +145,16 @@ class Ros2SimRobot:
             self.pub_arm.publish(self.msgs["Array"](data=[a.shoulder_us, a.elbow_us, a.gripper_us, float(a.holding)]))
         if self.pub_hopper is not None:
             h, spec = self.devices["hopper"].read(), self.profile.hopper
-            flipper = spec.flipper_a_us if h.flipper == "A" else spec.flipper_b_us
-            door = spec.door_open_us if h.door_open else spec.door_closed_us
-            self.pub_hopper.publish(self.msgs["Array"](data=[flipper, door, *map(float, h.columns)]))
+            state = [spec.flipper_us(h.flipper), spec.door_us(h.door_open), *map(float, h.columns)]
+            self.pub_hopper.publish(self.msgs["Array"](data=state))
 
     def _integrate(self, left: int, right: int) -> None:
         """Odometry as a wheel-encoder base computes it (it drifts from the truth as wheels slip)."""
         if self._last_ticks is not None:
             d = self.profile.drive
-            per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+            per_tick = metres_per_tick(d)
             dl, dr = (left - self._last_ticks[0]) * per_tick, (right - self._last_ticks[1]) * per_tick
-            ds, dth = (dl + dr) / 2, (dr - dl) / d.wheel_base
-            th = self._odom[2]
-            self._odom = [self._odom[0] + ds * math.cos(th + dth / 2), self._odom[1] + ds * math.sin(th + dth / 2),
-                          th + dth]  # fmt: skip
+            self._odom = dead_reckon(self._odom, dl, dr, d.wheel_base)
         self._last_ticks = (left, right)
 
     def _publish_camera(self) -> None:
@@ -181,7 +183,10 @@ class Ros2SimRobot:
         """Step the world in real time, publish at the sensor and camera rates, until stopped."""
         start = time.monotonic()
         next_sensors = next_camera = 0.0
-        self.log(f"ros2-sim: serving {self.profile.name} on ROS_DOMAIN_ID, namespace {self.node.get_namespace()}")
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        self.log(
+            f"ros2-sim: serving {self.profile.name} on ROS_DOMAIN_ID {domain}, namespace {self.node.get_namespace()}"
+        )
         try:
             while self._running:
                 now = time.monotonic() - start
@@ -192,8 +197,7 @@ class Ros2SimRobot:
                     self.devices["drive"].stop()
                 if self.pub_clock is not None:
                     msg = self.clock_msg()
-                    t = self.world.time
-                    msg.clock.sec, msg.clock.nanosec = int(t), int((t - int(t)) * 1e9)
+                    _set_time(msg.clock, self.world.time)
                     self.pub_clock.publish(msg)
                 if now >= next_sensors:
                     next_sensors = now + 1 / SENSOR_HZ

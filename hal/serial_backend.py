@@ -344,13 +344,11 @@ class SerialArm(_Device):
 
 class SerialHopper(_Device):
     def set_flipper(self, position: Literal["A", "B"]) -> None:
-        h = self.profile.hopper
-        us = h.flipper_a_us if position == "A" else h.flipper_b_us
+        us = self.profile.hopper.flipper_us(position)
         self.link.send(Msg.SERVOS, Servos(((int(Servo.FLIPPER), round(us)),)))
 
     def set_door(self, open_: bool) -> None:
-        h = self.profile.hopper
-        us = h.door_open_us if open_ else h.door_closed_us
+        us = self.profile.hopper.door_us(open_)
         self.link.send(Msg.SERVOS, Servos(((int(Servo.DOOR), round(us)),)))
 
     def read(self) -> HopperState:
@@ -398,12 +396,9 @@ class SerialHal(Hal):
         finally:
             self.link.send(Msg.STOP)
 
-    def close(self) -> list[str]:
-        try:
-            return super().close()
-        finally:
-            if self.link is not None:
-                self.link.close()
+    def disconnect(self) -> None:
+        if self.link is not None:
+            self.link.close()
 
 
 def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> SerialHal:
@@ -425,5 +420,5 @@ def make_serial_hal(address: str, profile: RobotProfile, camera: Any = None) -> 
     if camera is not None:
         camera.clock = clock  # frames are stamped by the HAL clock, as every reading is
         devices["camera"] = camera
-    guard_reads(devices, clock, profile.freshness.max_age_s, profile.freshness.camera_max_age_s)
+    guard_reads(devices, clock, profile.freshness)
     return SerialHal(clock, devices, name="serial", link=link)

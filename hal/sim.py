@@ -147,5 +147,5 @@ def make_sim_hal(
     if profile.channel is not None:
         devices["channel"] = SimChannel(world)
     clock = SimClock(advance=world.step_until)
-    guard_reads(devices, clock, profile.freshness.max_age_s, profile.freshness.camera_max_age_s)
+    guard_reads(devices, clock, profile.freshness)
     return Hal(clock, devices, name="sim", world=world)

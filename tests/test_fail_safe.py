@@ -17,7 +17,7 @@ from shelterbot.hal.base import Hal
 from shelterbot.hal.clock import SimClock
 from shelterbot.hal.freshness import FreshnessWatch, HalFault, guard_reads
 from shelterbot.hal.interfaces import EncoderReading
-from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.profiles import FreshnessSpec, load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.io import load_map
 from shelterbot.tools.rounds import FAULT_EXIT
@@ -118,7 +118,7 @@ def test_a_reading_older_than_the_bound_raises_a_fault_on_every_backend():
             return EncoderReading(0.0, 0, 0)
 
     devices = {"encoders": Frozen()}
-    guard_reads(devices, clock, 0.3, 1.0)
+    guard_reads(devices, clock, FreshnessSpec(max_age_s=0.3, camera_max_age_s=1.0))
     assert devices["encoders"].read().t == 0.0
     clock.sleep_until(0.5)
     with pytest.raises(HalFault, match="stale encoders"):

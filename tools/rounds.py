@@ -14,6 +14,11 @@ import numpy as np
 FAULT_EXIT = 3  # the run ended because the robot's readings or link could not be trusted
 
 
+def run_metadata(loaded, seed: int, hal_name: str, map_label: str, rate_hz: float) -> dict[str, Any]:
+    """What a trace's `run` metadata says of the run: the mission, seed, backend, map and tick rate."""
+    return {"mission": loaded.display, "seed": seed, "hal": hal_name, "map": map_label, "rate_hz": rate_hz}
+
+
 def record_connection_fault(
     trace_path: Path | None, loaded, seed: int, hal_name: str, map_label: str, rate_hz: float, reason: str
 ) -> None:
@@ -22,8 +27,7 @@ def record_connection_fault(
         return
     from ..engine.trace import Trace
 
-    metadata = {"mission": loaded.display, "seed": seed, "hal": hal_name, "map": map_label, "rate_hz": rate_hz}
-    trace = Trace(trace_path, metadata=metadata)
+    trace = Trace(trace_path, metadata=run_metadata(loaded, seed, hal_name, map_label, rate_hz))
     try:
         trace.event(0.0, 0, "fault", reason=reason)
         trace.event(0.0, 0, "stop", outcome="fault", reason=reason)
@@ -56,8 +60,7 @@ def play_round(
     world = backend.world
     truth = None
     if trace_path is not None:
-        metadata = {"mission": loaded.display, "seed": seed, "hal": hal_name, "map": map_label, "rate_hz": rate_hz}
-        recorder = Trace(trace_path, metadata=metadata)
+        recorder = Trace(trace_path, metadata=run_metadata(loaded, seed, hal_name, map_label, rate_hz))
         HalRecorder(backend, recorder, profile=loaded.robot, every_frame=record_frames)
         if world is not None:
             truth = WorldRecorder(world, recorder)

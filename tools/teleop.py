@@ -22,6 +22,7 @@ import numpy as np
 
 from ..behaviours.skills.localization import LocalizationParams, ParticleFilter
 from ..behaviours.skills.sensing import observation_beams, wheel_travel
+from ..hal.kinematics import dead_reckon, wheel_speeds
 from ..maps.grid import OccupancyGrid
 
 KEYS = {"w": (1, 0), "s": (-1, 0), "a": (0, 1), "d": (0, -1), " ": (0, 0)}
@@ -59,15 +60,11 @@ class Teleop:
         d = self.profile.drive
         forward, turning = self.command
         v, w = forward * self.speed, turning * self.turn
-        left = (v - w * d.wheel_base / 2) / d.wheel_radius
-        right = (v + w * d.wheel_base / 2) / d.wheel_radius
-        self.hal.devices["drive"].set_velocity(left, right)
+        self.hal.devices["drive"].set_velocity(*wheel_speeds(v, w, d.wheel_base, d.wheel_radius))
         enc = self.hal.devices["encoders"].read()
         if self._last is not None:
             dl, dr = wheel_travel(self._last, enc, self.profile)
-            ds, dth = (dl + dr) / 2, (dr - dl) / d.wheel_base
-            x, y, th = self.odometry
-            self.odometry = [x + ds * math.cos(th + dth / 2), y + ds * math.sin(th + dth / 2), th + dth]
+            self.odometry = list(dead_reckon(tuple(self.odometry), dl, dr, d.wheel_base))
             self.filter.predict(dl, dr, d.wheel_base)
         self._last = enc
         camera = self.hal.devices.get("camera")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ...hal.kinematics import wheel_speeds
 from .access import robot_profile
 
 
@@ -24,10 +25,8 @@ class Drive(Leaf):
 
     def start(self) -> None:
         d = robot_profile(self.ctx).drive
-        v, w = self.args.forward, self.args.turn
-        left = (v - w * d.wheel_base / 2) / d.wheel_radius
-        right = (v + w * d.wheel_base / 2) / d.wheel_radius
-        need(self.ctx.devices.drive, "drive").set_velocity(left, right)
+        speeds = wheel_speeds(self.args.forward, self.args.turn, d.wheel_base, d.wheel_radius)
+        need(self.ctx.devices.drive, "drive").set_velocity(*speeds)
         self.end_time = self.ctx.clock.now() + self.args.seconds
 
     def step(self) -> Status:

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from ...hal.kinematics import wheel_speeds  # noqa: F401  (the skills' name for it)
+
 Pose = tuple[float, float, float]
 
 
@@ -118,11 +120,6 @@ class PathFollower:
         if front_clearance < p.obstacle_stop and front_clearance + p.front_offset < dist and forward > 0:
             return 0.0, 0.0, "blocked"
         return forward, turn, "running"
-
-
-def wheel_speeds(forward: float, turn: float, wheel_base: float, wheel_radius: float) -> tuple[float, float]:
-    """Wheel speeds (rad/s) for a forward and a turning speed of the base."""
-    return (forward - turn * wheel_base / 2) / wheel_radius, (forward + turn * wheel_base / 2) / wheel_radius
 
 
 @dataclass

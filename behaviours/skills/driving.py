@@ -4,8 +4,8 @@ detection compares it with the wheels' motion)."""
 from __future__ import annotations
 
 from ...hal.interfaces import Drive
+from ...hal.kinematics import wheel_speeds
 from ...hal.profiles import DriveSpec
-from .control import wheel_speeds
 
 
 class DriveSkill:

@@ -3,11 +3,10 @@ beams (in the robot frame) from sonars and depth fiducials."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...hal.interfaces import EncoderReading, SonarReading
+from ...hal.kinematics import metres_per_tick
 from ...hal.profiles import CameraSpec, RobotProfile
 from .localization import Beams
 from .vision import DepthFiducial
@@ -15,8 +14,7 @@ from .vision import DepthFiducial
 
 def wheel_travel(previous: EncoderReading, now: EncoderReading, profile: RobotProfile) -> tuple[float, float]:
     """Metres each wheel has rolled between two encoder readings."""
-    d = profile.drive
-    per_tick = 2 * math.pi * d.wheel_radius / d.ticks_per_rev
+    per_tick = metres_per_tick(profile.drive)
     return (now.left_ticks - previous.left_ticks) * per_tick, (now.right_ticks - previous.right_ticks) * per_tick
 
 
