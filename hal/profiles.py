@@ -26,6 +26,19 @@ CAPABILITIES = (
     "drive_over",
 )
 
+DEVICE_OF_CAPABILITY = {  # the HAL device role that provides each capability
+    "drive": "drive",
+    "encoders": "encoders",
+    "sonars": "sonars",
+    "bumpers": "bumpers",
+    "camera": "camera",
+    "depth": "camera",
+    "arm": "arm",
+    "gripper": "arm",
+    "hopper": "hopper",
+    "drive_over": "channel",
+}
+
 
 class _Spec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)

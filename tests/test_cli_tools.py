@@ -103,3 +103,27 @@ def test_run_rejects_bad_input_with_exit_2():
     result = runner.invoke(app, ["run", str(PATROL), "--set", "laps=zero", "--no-trace"])
     assert result.exit_code == 2
     assert "--set laps: expected int, got 'zero'" in result.stderr
+
+
+def test_a_mission_whose_leaves_need_devices_the_hal_lacks_is_refused_before_it_starts(tmp_path):
+    trace = tmp_path / "refused.mcap"
+    result = runner.invoke(app, ["run", "--hal", "clock", "--trace", str(trace)])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.stderr.splitlines() if "error:" in line]
+    assert len(lines) == 1 and "[missing-device]" in lines[0] and "primary.yaml:" in lines[0]
+    assert "drive" in lines[0] and "camera" in lines[0] and "Traceback" not in result.output
+    assert not trace.exists()  # nothing ran
+
+
+def test_a_serial_run_without_a_camera_is_told_to_give_one():
+    from shelterbot.common.errors import UserError
+    from shelterbot.engine.device_check import check_devices
+    from shelterbot.engine.loader import load_mission
+
+    mission = load_mission(ROOT / "missions" / "primary.yaml")
+    board = {"drive", "encoders", "sonars", "bumpers", "arm", "hopper"}
+    with pytest.raises(UserError) as refused:
+        check_devices(mission, board, "serial:/dev/ttyACM0")
+    text = str(refused.value)
+    assert "needs the camera device" in text and "--camera" in text
+    check_devices(mission, board | {"camera"}, "serial:/dev/ttyACM0")  # a full board is accepted

@@ -148,6 +148,7 @@ class RunOptions:
 
 def execute(o: RunOptions) -> None:
     """Load, connect, play one round, print its summary, and exit with the run's code."""
+    from ..engine.device_check import check_devices
     from ..engine.loader import load_mission, parse_overrides
     from ..hal.freshness import HalFault
     from .rounds import FAULT_EXIT, play_round, record_connection_fault
@@ -163,6 +164,11 @@ def execute(o: RunOptions) -> None:
         if o.hal.startswith(("serial:", "ros2")):
             prior = load_map_or_exit(o.map_file).prior()
         backend = make_backend(o.hal, loaded.robot, o.map_file, o.seed, o.faults, o.realtime, o.camera)
+        try:
+            check_devices(loaded, set(backend.devices), o.hal.split("?")[0])
+        except UserError:
+            backend.close()  # nothing ran; the serial backend still sends STOP
+            raise
     except UserError as exc:
         raise fail(exc) from None
     except HalFault as exc:
