@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from shelterbot.behaviours.skills.vision import detect_blocks
+from shelterbot.behaviours.skills.block_detection import detect_blocks
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena

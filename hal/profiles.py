@@ -182,6 +182,10 @@ class VisionSpec(_Spec):
     c_rad_per_px: float = Field(gt=0, description="c in A = c P: radians per pixel of block radius")
     max_block_height: float = Field(0.12, gt=0)
     colours: dict[str, list[tuple[tuple[int, int, int], tuple[int, int, int]]]]
+    decide_together: list[list[str]] = Field(
+        default_factory=list,
+        description="colours detected as one mask, each blob taking the colour most of its pixels have",
+    )
 
 
 class FreshnessSpec(_Spec):

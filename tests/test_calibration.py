@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from test_board import Emulator
 
-from shelterbot.behaviours.skills.vision import detect_blocks
+from shelterbot.behaviours.skills.block_detection import detect_blocks
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.serial_backend import make_serial_hal
 from shelterbot.hal.sim import make_sim_hal

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from shelterbot.behaviours.skills.block_detection import detect_blocks
+from shelterbot.behaviours.skills.depth_fiducials import extract_fiducials, wall_distances
 from shelterbot.behaviours.skills.localization import LocalizationParams, ParticleFilter
 from shelterbot.behaviours.skills.mapping import RobotMap, fit_segments
 from shelterbot.behaviours.skills.sensing import observation_beams
-from shelterbot.behaviours.skills.vision import detect_blocks, extract_fiducials, wall_distances
 from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.grid import OccupancyGrid

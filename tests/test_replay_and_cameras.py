@@ -8,7 +8,7 @@ import cv2
 import pytest
 from typer.testing import CliRunner
 
-from shelterbot.behaviours.skills.vision import detect_blocks
+from shelterbot.behaviours.skills.block_detection import detect_blocks
 from shelterbot.engine.trace import read_trace
 from shelterbot.hal.cameras import OpenCVCamera, TraceCamera, open_camera
 from shelterbot.hal.clock import SimClock

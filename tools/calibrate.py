@@ -186,7 +186,7 @@ def load_samples(folder: Path) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]
 def calibrate_vision_from_samples(
     profile: RobotProfile, samples: list[tuple[np.ndarray, dict[str, np.ndarray]]], say: Say
 ) -> RobotProfile:
-    from ..behaviours.skills.vision import colour_masks
+    from ..behaviours.skills.block_detection import colour_masks
 
     vision = profile.vision
     k = vision.blur_kernel | 1

@@ -10,9 +10,9 @@ from typing import Literal
 from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.arm import reach
+from ..skills.block_detection import detect_blocks
 from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
-from ..skills.vision import detect_blocks
 from .access import robot_profile
 from .driving import drive, stop
 from .places import TOWER_HALF_M, near_a_tower, tower_places

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.vision import extract_fiducials
+from ..skills.depth_fiducials import extract_fiducials
 from .access import robot_map, robot_profile
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.vision import detect_blocks
+from ..skills.block_detection import detect_blocks
 from .access import block_memory, robot_profile
 
 

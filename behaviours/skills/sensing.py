@@ -8,8 +8,8 @@ import numpy as np
 from ...hal.interfaces import EncoderReading, SonarReading
 from ...hal.kinematics import metres_per_tick
 from ...hal.profiles import CameraSpec, RobotProfile
+from .depth_fiducials import DepthFiducial
 from .localization import Beams
-from .vision import DepthFiducial
 
 
 def wheel_travel(previous: EncoderReading, now: EncoderReading, profile: RobotProfile) -> tuple[float, float]:
@@ -47,7 +47,7 @@ def observation_beams(sonars: SonarReading, frame, profile: RobotProfile, use_fi
     with depth came (a dropped frame gives the sonars alone)."""
     beams = sonar_beams(sonars, profile)
     if use_fiducials and frame is not None and frame.depth is not None:
-        from .vision import extract_fiducials
+        from .depth_fiducials import extract_fiducials
 
         beams = Beams.concat(beams, fiducial_beams(extract_fiducials(frame.depth, frame.spec), frame.spec))
     return beams

@@ -91,10 +91,13 @@ vision:
   block_radius: 0.025         # R in D = R / sin(c P)
   c_rad_per_px: 0.0044        # c in A = c P, calibrated on rendered frames (bench/vision.py prints the fit)
   max_block_height: 0.12      # a blob whose centre is higher than this is not a block (a marker ball)
-  # OpenCV HSV thresholds (H 0-180, S and V 0-255): [low, high] pairs; red wraps round, so it has two
+  # OpenCV HSV thresholds (H 0-180, S and V 0-255): [low, high] pairs; red wraps round, so it has two.
+  # Measured on real frames (../shared/reference/real-frames): painted blocks keep S above 100, except
+  # green, whose paint is darker and less saturated (S 65-150), so its floor is lower.
   colours:
-    red: [[[0, 110, 45], [7, 255, 255]], [[170, 110, 45], [180, 255, 255]]]
-    orange: [[[9, 110, 45], [19, 255, 255]]]
-    yellow: [[[22, 110, 45], [35, 255, 255]]]
-    green: [[[48, 110, 45], [82, 255, 255]]]
-    blue: [[[98, 110, 45], [128, 255, 255]]]
+    red: [[[0, 100, 45], [7, 255, 255]], [[170, 100, 45], [180, 255, 255]]]
+    orange: [[[9, 100, 45], [19, 255, 255]]]
+    yellow: [[[22, 100, 45], [35, 255, 255]]]
+    green: [[[45, 55, 35], [85, 255, 255]]]
+    blue: [[[98, 100, 45], [128, 255, 255]]]
+  decide_together: [[red, orange]]  # one mask; each blob takes the colour of most of its pixels
