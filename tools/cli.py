@@ -7,7 +7,7 @@ import sys
 import typer
 
 from ..common.errors import UserError, format_diagnostics
-from . import cli_batch, cli_maps, cli_missions, cli_robot, cli_ros2, cli_run
+from . import cli_batch, cli_maps, cli_missions, cli_robot, cli_ros2, cli_run, cli_vision
 from .cli_trace import trace_app
 
 app = typer.Typer(
@@ -17,7 +17,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-for _commands in (cli_missions, cli_run, cli_batch, cli_robot, cli_ros2):
+for _commands in (cli_missions, cli_run, cli_batch, cli_robot, cli_ros2, cli_vision):
     _commands.register(app)
 app.add_typer(trace_app, name="trace")
 cli_maps.register(app)

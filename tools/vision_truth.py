@@ -151,7 +151,7 @@ def score_frame(
 
 def read_frame(path: Path, width: int, height: int) -> np.ndarray:
     """An image file as the camera path gives it: RGB, resized to the camera's size (INTER_AREA)."""
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
     if bgr is None:
         raise UserError.single(str(path), "bad-image", "not an image OpenCV can read")
     if bgr.shape[1] != width or bgr.shape[0] != height:
