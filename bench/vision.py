@@ -5,7 +5,10 @@
   bearing;
 - median distance error of the fused figure, and of each method alone (target at most 10%);
 - the fitted calibration constant c of D = R / sin(c P);
-- milliseconds per frame at 160x120 and at 640x480.
+- milliseconds per frame at 160x120 and at 640x480;
+- real camera frames (`../shared/reference/real-frames`, boxes noted by eye, no depth, resized to
+  160x120 as the OpenCV camera path does): precision and recall by colour (blocks at least 8 px
+  wide), empty frames with no block, red/orange confusion (targets 0.9, 0.85, 90%, 5%).
 
 The last line is one JSON object.
 """
@@ -16,6 +19,7 @@ import argparse
 import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +28,9 @@ from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena
 from shelterbot.maps.model import COLOURS
+from shelterbot.tools.vision_truth import Found, load_truth, score_frames
+
+REAL_FRAMES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "real-frames" / "truth.json"
 
 PROFILE = load_profile("rss2015")
 
@@ -104,6 +111,18 @@ def timing(size: tuple[int, int], frames: int) -> float:
     return (time.perf_counter() - start) / len(shots) * 1e3
 
 
+def real_frames() -> dict | None:
+    """The detector's score on the real frames, or None when they are not beside the project."""
+    if not REAL_FRAMES.exists():
+        return None
+    camera, vision = PROFILE.camera, PROFILE.vision
+
+    def detector(rgb):
+        return [Found(d.colour, d.box) for d in detect_blocks(rgb, None, camera, vision)]
+
+    return score_frames(load_truth(REAL_FRAMES), detector, camera.width, camera.height).summary()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="100 frames instead of 500")
@@ -129,6 +148,16 @@ def main() -> None:
     print("median distance error: " + ", ".join(f"{k} {v * 100:.1f}%" for k, v in errors.items()) + " (target 10%)")
     print(f"fitted c = {c_fit:.5f} rad/px (profile {PROFILE.vision.c_rad_per_px})")
     print(f"{ms_small:.2f} ms per frame at 160x120, {ms_large:.2f} ms at 640x480")
+    real = real_frames()
+    figures["real_frames"] = real
+    if real is None:
+        print(f"real frames: not found at {REAL_FRAMES}")
+    else:
+        print(
+            f"real frames: precision {real['precision']:.3f} (target 0.9), recall {real['recall']:.3f} (target 0.85),"
+            f" empty frames clean {real['empty_frames_clean']} (target 90%),"
+            f" red/orange confusion {real['red_orange_confusion']:.1%} (target 5%)"
+        )
     print(json.dumps(figures))
 
 

@@ -67,14 +67,17 @@ def white_balanced(rgb: np.ndarray) -> np.ndarray:
     return cv2.transform(rgb, np.diag(gains).astype(np.float32))
 
 
+HUE_SLACK = 3  # OpenCV hue units (0-180): a fading region's hue drifts as its saturation falls
+
+
 def colour_masks(rgb: np.ndarray, vision: VisionSpec) -> dict[str, np.ndarray]:
     """White balance, blur, then one binary image per colour from the HSV thresholds."""
     return _masks(rgb, vision)[0]
 
 
 def _masks(rgb: np.ndarray, vision: VisionSpec) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Per colour, the pixels within its thresholds, and the pixels of its hues at half its floors of
-    saturation and value (where a region of that hue fades out)."""
+    """Per colour, the pixels within its thresholds, and the pixels of its hues (widened by
+    `HUE_SLACK`) at half its floors of saturation and value (where a region of that hue fades out)."""
     k = vision.blur_kernel | 1
     smooth = cv2.GaussianBlur(white_balanced(rgb), (k, k), 0)
     hsv = cv2.cvtColor(smooth, cv2.COLOR_RGB2HSV)
@@ -84,8 +87,9 @@ def _masks(rgb: np.ndarray, vision: VisionSpec) -> tuple[dict[str, np.ndarray], 
         faint = np.zeros(hsv.shape[:2], np.uint8)
         for low, high in ranges:
             mask |= cv2.inRange(hsv, np.array(low, np.uint8), np.array(high, np.uint8))
-            half = (low[0], low[1] // 2, low[2] // 2)
-            faint |= cv2.inRange(hsv, np.array(half, np.uint8), np.array(high, np.uint8))
+            near = (max(low[0] - HUE_SLACK, 0), low[1] // 2, low[2] // 2)
+            wide = (min(high[0] + HUE_SLACK, 180), high[1], high[2])
+            faint |= cv2.inRange(hsv, np.array(near, np.uint8), np.array(wide, np.uint8))
         strong[colour], weak[colour] = mask, faint
     return strong, weak
 
@@ -254,9 +258,15 @@ ROUND_BALL = 0.94  # a blob this close to its ellipse is a ball: on real frames 
 ROUND_PAIR = 0.92  # two blobs of two colours, one on the other, this round: a marker's balls
 
 
+def _disc_fill(blob: _Blob) -> bool:
+    """Whether the blob fills its box as a disc does (pi/4); a blurred square, as round to the
+    ellipse fit, fills more."""
+    return abs(blob.area / (blob.w * blob.h) - math.pi / 4) <= 0.06
+
+
 def _without_markers(blobs: list[_Blob]) -> list[_Blob]:
     """Leave out balls: round blobs, and stacked pairs of round-ish blobs of two colours."""
-    dropped = {id(b) for b in blobs if b.round_fit >= ROUND_BALL}
+    dropped = {id(b) for b in blobs if b.round_fit >= ROUND_BALL and _disc_fill(b)}
     for low in blobs:
         for high in blobs:
             if low is high or low.colour == high.colour or min(low.round_fit, high.round_fit) < ROUND_PAIR:
