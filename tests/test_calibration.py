@@ -147,3 +147,45 @@ def test_servo_calibration_against_the_emulator_prompts_at_each_pulse_and_writes
     assert [p for p, _ in table] == pulses
     for p, angle in table:
         assert angle == pytest.approx(pulse_to_angle(RSS.arm.shoulder_table, p), abs=1e-3)
+
+
+def _frame_with_mask(folder, name, colour, rgb_box, seed=0, floor=(100, 96, 92)):
+    """A grey floor with one painted square; its mask; written as NAME.png and NAME.COLOUR.png."""
+    rng = np.random.default_rng(seed)
+    image = np.clip(np.full((120, 160, 3), floor, np.float32) + rng.normal(0, 3, (120, 160, 3)), 0, 255)
+    image = image.astype(np.uint8)
+    mask = np.zeros((120, 160), np.uint8)
+    cv2.rectangle(image, (60, 70), (83, 93), rgb_box, -1)
+    cv2.rectangle(mask, (60, 70), (83, 93), 255, -1)
+    cv2.imwrite(str(folder / f"{name}.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(folder / f"{name}.{colour}.png"), mask)
+
+
+def test_vision_calibration_takes_dotted_frame_names_and_prints_held_out_figures_without_warnings(tmp_path):
+    for k in range(4):
+        _frame_with_mask(tmp_path, f"6.14{k}", "green", (40, 150 + 5 * k, 60), seed=k)  # '6.140' is a frame
+    profile_file = tmp_path / "robot.yaml"
+    done = subprocess.run(
+        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "4-fold held out: precision 1.00, recall 1.00" in done.stdout
+    assert "Warning" not in done.stderr and "warning" not in done.stdout.lower()
+    assert load_profile(str(profile_file)).vision.colours["green"] != RSS.vision.colours["green"]
+
+
+def test_vision_calibration_refuses_thresholds_that_take_in_the_floor_and_writes_nothing(tmp_path):
+    for k in range(3):  # the "block" marked is the floor's own green-grey: no threshold can keep it apart
+        _frame_with_mask(tmp_path, f"floor{k}", "green", (88, 104, 94), seed=k, floor=(88, 104, 94))
+    profile_file = tmp_path / "robot.yaml"
+    done = subprocess.run(
+        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2 and "[takes-background]" in done.stderr, done.stderr
+    assert not profile_file.exists() and not list(tmp_path.glob("*.yaml"))

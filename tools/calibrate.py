@@ -4,9 +4,7 @@
   `drive_step` between readings) and types each distance; a least-squares line maps the board's
   range onto the true one (`sonar.scale`, `sonar.offset`), and the readings' span and scatter give
   the outlier range (`sonar.min_range`, `sonar.max_range`) and `sonar.noise_sd`.
-- vision: HSV thresholds per colour (`vision.colours`) from sample frames and masks of where the
-  blocks are: headless from a folder (`NAME.png` with `NAME.COLOUR.png` masks, white on the block),
-  or live with OpenCV trackbars where a display exists.
+- vision: HSV thresholds per colour, in `calibrate_vision`.
 - servo: the pulse/angle table of a joint (`arm.shoulder_table`, `arm.elbow_table`): the arm is
   sent to a series of pulses and the operator types the angle measured at each.
 
@@ -23,7 +21,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import yaml
 
@@ -35,15 +32,20 @@ Say = Callable[[str], None]
 
 
 def save_profile(profile: RobotProfile, path: Path) -> None:
-    """Write a profile file (the whole profile, so it loads on its own); atomically."""
+    """Write a profile file (the whole profile, so it loads on its own): written beside it, loaded
+    back, and only then put in its place, so an invalid profile is never left behind."""
     data = profile.model_dump(mode="json", exclude_none=True)
     text = f"# robot profile {profile.name}, written by shelterbot calibrate\n" + yaml.safe_dump(
         data, sort_keys=False, default_flow_style=None
     )
-    tmp = path.with_name(path.name + ".part")
+    tmp = path.with_name(path.stem + ".part.yaml")
     tmp.write_text(text, encoding="utf-8")
+    try:
+        load_profile(str(tmp))  # what was written must load
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(path)
-    load_profile(str(path))  # what was written must load
 
 
 def _number(ask: Ask, say: Say, prompt: str) -> float | None:
@@ -138,118 +140,6 @@ def calibrate_sonar(
         f"valid from {sonar.min_range:.2f} to {sonar.max_range:.2f} m"
     )
     return profile.model_copy(update={"sonar": sonar})
-
-
-# ---- vision ---------------------------------------------------------------------------------
-
-
-def hsv_ranges(hsv_pixels: np.ndarray, margin: tuple[int, int, int] = (3, 25, 25)) -> list[list[list[int]]]:
-    """Threshold ranges that hold the given HSV pixels (2nd to 98th percentile, widened by `margin`);
-    red's hues wrap round 180, so a hue set that straddles it gives two ranges."""
-    h, s, v = (hsv_pixels[:, i].astype(float) for i in range(3))
-    low_s, high_s = (int(np.clip(np.percentile(s, q) + d, 0, 255)) for q, d in ((2, -margin[1]), (98, margin[1])))
-    low_v, high_v = (int(np.clip(np.percentile(v, q) + d, 0, 255)) for q, d in ((2, -margin[2]), (98, margin[2])))
-    wrapped = np.mean((h < 30) | (h > 150)) > 0.9 and np.mean(h > 150) > 0.02 and np.mean(h < 30) > 0.02
-    if wrapped:
-        lows, highs = h[h < 90], h[h >= 90]
-        top = int(min(np.percentile(lows, 98) + margin[0], 179))
-        bottom = int(max(np.percentile(highs, 2) - margin[0], 0))
-        return [[[0, low_s, low_v], [top, high_s, high_v]], [[bottom, low_s, low_v], [180, high_s, high_v]]]
-    low_h = int(max(np.percentile(h, 2) - margin[0], 0))
-    high_h = int(min(np.percentile(h, 98) + margin[0], 180))
-    return [[[low_h, low_s, low_v], [high_h, high_s, high_v]]]
-
-
-def load_samples(folder: Path) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
-    """Frames (RGB) and their masks from `folder`: NAME.png with NAME.COLOUR.png masks beside it."""
-    samples = []
-    for image in sorted(folder.glob("*.png")):
-        if image.stem.count(".") != 0:
-            continue  # a mask
-        bgr = cv2.imread(str(image), cv2.IMREAD_COLOR)
-        masks = {}
-        for mask_file in sorted(folder.glob(f"{image.stem}.*.png")):
-            colour = mask_file.stem.split(".", 1)[1]
-            masks[colour] = cv2.imread(str(mask_file), cv2.IMREAD_GRAYSCALE) > 127
-        if bgr is not None and masks:
-            samples.append((cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), masks))
-    if not samples:
-        raise UserError.single(
-            str(folder),
-            "no-samples",
-            "no frame with masks here",
-            "put NAME.png and NAME.COLOUR.png (white on the block)",
-        )
-    return samples
-
-
-def calibrate_vision_from_samples(
-    profile: RobotProfile, samples: list[tuple[np.ndarray, dict[str, np.ndarray]]], say: Say
-) -> RobotProfile:
-    from ..behaviours.skills.block_detection import colour_masks
-
-    vision = profile.vision
-    k = vision.blur_kernel | 1
-    pixels: dict[str, list[np.ndarray]] = {}
-    for rgb, masks in samples:
-        hsv = cv2.cvtColor(cv2.GaussianBlur(rgb, (k, k), 0), cv2.COLOR_RGB2HSV)
-        for colour, mask in masks.items():
-            inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # edges blur into the floor
-            pixels.setdefault(colour, []).append(hsv[inner if inner.any() else mask])
-    colours = dict(vision.colours)
-    for colour, chunks in pixels.items():
-        colours[colour] = hsv_ranges(np.concatenate(chunks))
-    calibrated = profile.model_copy(update={"vision": vision.model_copy(update={"colours": colours})})
-    for colour in sorted(pixels):  # how well the new thresholds find what the masks mark
-        hit = total = false = 0
-        for rgb, masks in samples:
-            found = colour_masks(rgb, calibrated.vision)[colour] > 0
-            truth = masks.get(colour)
-            if truth is None:
-                false += int(found.sum())
-                continue
-            hit += int((found & truth).sum())
-            total += int(truth.sum())
-            false += int((found & ~truth).sum())
-        say(f"  {colour}: {colours[colour]}  recall {hit / max(total, 1):.0%}, {false} pixels outside the masks")
-    return calibrated
-
-
-def live_vision_tuner(profile: RobotProfile, camera: Any, colour: str, say: Say) -> RobotProfile:
-    """Trackbars over the live camera (needs a display): the mask updates as the thresholds move;
-    Enter keeps them, Esc leaves the profile as it was."""
-    window = f"shelterbot vision: {colour}"
-    try:
-        cv2.namedWindow(window)
-    except cv2.error:
-        raise UserError.single(
-            "calibrate", "no-display", "the live tuner needs a display", "use --images FOLDER instead"
-        ) from None
-    (low, high), *_ = profile.vision.colours.get(colour, [[[0, 100, 50], [180, 255, 255]]])
-    for i, name in enumerate("HSV"):
-        top = 180 if name == "H" else 255
-        cv2.createTrackbar(f"{name} low", window, low[i], top, lambda _v: None)
-        cv2.createTrackbar(f"{name} high", window, high[i], top, lambda _v: None)
-    result = None
-    while result is None:
-        frame = camera.read()
-        if frame is not None:
-            lo = [cv2.getTrackbarPos(f"{n} low", window) for n in "HSV"]
-            hi = [cv2.getTrackbarPos(f"{n} high", window) for n in "HSV"]
-            hsv = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2HSV)
-            mask = cv2.inRange(hsv, np.array(lo, np.uint8), np.array(hi, np.uint8))
-            view = np.hstack([cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), cv2.cvtColor(mask, cv2.COLOR_GRAY2BGR)])
-            cv2.imshow(window, view)
-        key = cv2.waitKey(30) & 0xFF
-        if key in (13, 10):
-            result = [[lo, hi]]
-        elif key == 27:
-            cv2.destroyWindow(window)
-            return profile
-    cv2.destroyWindow(window)
-    colours = {**profile.vision.colours, colour: result}
-    say(f"  {colour}: {result}")
-    return profile.model_copy(update={"vision": profile.vision.model_copy(update={"colours": colours})})
 
 
 # ---- servos ---------------------------------------------------------------------------------

@@ -215,20 +215,22 @@ def calibrate_vision_command(
     profile_file: ProfileOption,
     robot: RobotOption = "rss2015",
     images: Annotated[
-        Path | None, typer.Option(help="a folder of frames NAME.png with masks NAME.COLOUR.png (headless)")
+        Path | None,
+        typer.Option(help="a folder of frames: NAME.png with masks NAME.COLOUR.png, or a truth.json of boxes"),
     ] = None,
     camera: Annotated[str | None, typer.Option(help="for the live tuner: opencv:INDEX, opencv:URL, ...")] = None,
     colour: Annotated[str, typer.Option(help="for the live tuner: the colour to tune")] = "red",
 ) -> None:
     """HSV thresholds per colour: from a folder of frames with masks, or live with trackbars."""
-    from .calibrate import calibrate_vision_from_samples, live_vision_tuner, load_samples, save_profile
+    from .calibrate import save_profile
+    from .calibrate_vision import calibrate_vision_from_samples, live_vision_tuner, load_samples
 
     try:
         profile = _start_profile(profile_file, robot)
         if profile.vision is None:
             raise UserError.single(str(profile_file), "no-vision", f"robot profile {profile.name} has no vision")
         if images is not None:
-            profile = calibrate_vision_from_samples(profile, load_samples(images), _say)
+            profile = calibrate_vision_from_samples(profile, load_samples(images, profile), _say)
         elif camera is not None:
             from ..hal.cameras import open_camera
 
