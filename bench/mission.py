@@ -8,8 +8,9 @@ start over the six blocks nearest it and on to the site, on the true map's free 
 robot's top speed, plus the pick-up time of six blocks.
 
 Targets (issue 6): primary at least 90% of 100 generated arenas and every legacy challenge map,
-fallback at least 75%, a round in at most 30 s of wall time. Every round runs in a fresh process
-(`shelterbot batch`'s pool), so each repeats exactly from its seed.
+fallback at least 75%, a round in at most 30 s of wall time. Rounds use the hard camera
+(`--faults camera_realism=1`: textures, clutter, casts, blur) unless `--faults ""` is given.
+Every round runs in a fresh process (`shelterbot batch`'s pool), so each repeats exactly from its seed.
 The last line is one JSON object.
 """
 
@@ -72,12 +73,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1000, help="first arena seed (arenas unseen in tuning)")
     parser.add_argument("--missions", default="primary,fallback")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument(
+        "--faults", default="camera_realism=1", help="sim settings of every round (default: the hard camera)"
+    )
     args = parser.parse_args()
     missions = args.missions.split(",")
     arenas = 1 if args.quick else args.arenas
     maps = [] if args.quick else [str(LEGACY / m) for m in CHALLENGE_MAPS if (LEGACY / m).exists()]
     duration = 300.0 if args.quick else None  # quick: half rounds, to check the bench runs, not for its figures
-    jobs = make_jobs(missions, arenas, args.seed, maps, duration)
+    jobs = make_jobs(missions, arenas, args.seed, maps, duration, faults=args.faults or None)
     t0 = time.perf_counter()
     done = [0]
 
@@ -102,7 +106,13 @@ def main() -> None:
         o = oracle_seconds(load_map(Path(m))[0])
         if o is not None:
             oracle[m] = o
-    figures: dict = {"arenas": arenas, "seed": args.seed, "wall_s": round(wall, 1), "workers": args.workers}
+    figures: dict = {
+        "arenas": arenas,
+        "seed": args.seed,
+        "faults": args.faults,
+        "wall_s": round(wall, 1),
+        "workers": args.workers,
+    }
     for mission, st in stats.items():
         mine = [r for r in rows if r["mission"] == mission]
         generated = [r for r in mine if r["map"].startswith("generated:")]

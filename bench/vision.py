@@ -5,6 +5,7 @@
   bearing;
 - median distance error of the fused figure, and of each method alone (target at most 10%);
 - the fitted calibration constant c of D = R / sin(c P);
+- the same on the hard camera (`camera_realism`, textures, clutter, casts, blur: sim/camera_realism.py);
 - milliseconds per frame at 160x120 and at 640x480;
 - real camera frames (`../shared/reference/real-frames`, boxes noted by eye, no depth, resized to
   160x120 as the OpenCV camera path does): precision and recall by colour (blocks at least 8 px
@@ -28,6 +29,7 @@ from shelterbot.hal.profiles import load_profile
 from shelterbot.hal.sim import make_sim_hal
 from shelterbot.maps.generate import generate_arena
 from shelterbot.maps.model import COLOURS
+from shelterbot.sim.faults import Faults
 from shelterbot.tools.vision_truth import Found, load_truth, score_frames
 
 REAL_FRAMES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "real-frames" / "truth.json"
@@ -35,7 +37,7 @@ REAL_FRAMES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "re
 PROFILE = load_profile("rss2015")
 
 
-def scenes(n: int, seed: int, size: tuple[int, int] | None = None):
+def scenes(n: int, seed: int, size: tuple[int, int] | None = None, realism: float = 0.0):
     """Frames from random free poses in generated arenas, with 1-3 blocks placed in front (within 2 m)."""
     rng = np.random.default_rng(seed)
     made = 0
@@ -43,7 +45,8 @@ def scenes(n: int, seed: int, size: tuple[int, int] | None = None):
     while made < n:
         arena = generate_arena(seed * 1000 + k)
         k += 1
-        hal = make_sim_hal(arena.model_copy(update={"blocks": []}), PROFILE, seed + k, camera_size=size)
+        faults = Faults(camera_realism=realism)
+        hal = make_sim_hal(arena.model_copy(update={"blocks": []}), PROFILE, seed + k, faults, camera_size=size)
         world = hal.world
         for _ in range(25):
             free = np.argwhere(world.grid.distance > 0.35)
@@ -69,11 +72,11 @@ def scenes(n: int, seed: int, size: tuple[int, int] | None = None):
                 return
 
 
-def evaluate(n: int, seed: int):
+def evaluate(n: int, seed: int, realism: float = 0.0):
     tp = fp = fn = 0
     errors = {"fused": [], "analytic": [], "depth": [], "ground": []}
     pairs = []
-    for frame, truth in scenes(n, seed):
+    for frame, truth in scenes(n, seed, realism=realism):
         found = detect_blocks(frame.rgb, frame.depth, frame.spec, PROFILE.vision)
         unmatched = list(truth)
         for det in found:
@@ -126,8 +129,12 @@ def real_frames() -> dict | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="100 frames instead of 500")
+    parser.add_argument(
+        "--realism", type=float, default=1.0, help="the hard camera's camera_realism (0 plain renders, 1 as real)"
+    )
     opts = parser.parse_args()
     n = 100 if opts.quick else 500
+    htp, hfp, hfn, herrors, _ = evaluate(n, seed=3, realism=opts.realism)
     tp, fp, fn, errors, c_fit = evaluate(n, seed=3)
     precision = tp / max(tp + fp, 1)
     recall = tp / max(tp + fn, 1)
@@ -143,10 +150,21 @@ def main() -> None:
         "ms_per_frame_160x120": round(ms_small, 3),
         "ms_per_frame_640x480": round(ms_large, 3),
         "ratio_640_to_160": round(ms_large / ms_small, 2),
+        "hard_camera": {
+            "camera_realism": opts.realism,
+            "precision": round(htp / max(htp + hfp, 1), 4),
+            "recall": round(htp / max(htp + hfn, 1), 4),
+            "median_distance_error": round(herrors["fused"], 4),
+        },
     }
     print(f"{n} frames, {tp + fn} blocks: precision {precision:.3f} (target 0.98), recall {recall:.3f} (target 0.95)")
     print("median distance error: " + ", ".join(f"{k} {v * 100:.1f}%" for k, v in errors.items()) + " (target 10%)")
     print(f"fitted c = {c_fit:.5f} rad/px (profile {PROFILE.vision.c_rad_per_px})")
+    hard = figures["hard_camera"]
+    print(
+        f"hard camera (camera_realism {opts.realism}): precision {hard['precision']:.3f}, recall {hard['recall']:.3f},"
+        f" median distance error {hard['median_distance_error'] * 100:.1f}%"
+    )
     print(f"{ms_small:.2f} ms per frame at 160x120, {ms_large:.2f} ms at 640x480")
     real = real_frames()
     figures["real_frames"] = real

@@ -16,6 +16,7 @@ import numpy as np
 from ..hal.camera_model import pixel_rays
 from ..hal.profiles import CameraSpec
 from ..maps.model import BLOCK_SIZE_M
+from .camera_realism import EXPOSURE_S, STRIPE_RGB, frame_light, light_pass, make_clutter, texture_pass
 from .render_kernels import base_pass, finish_pass
 from .world import SimWorld
 
@@ -57,6 +58,11 @@ class CameraRenderer:
         self._depth_noise = world.rng.normal(0.0, 1.0, 4 * n).astype(np.float32)
         gx, gy = np.gradient(world.grid.distance)
         self._normals = (gy, gx)  # d(distance)/dx is along columns, /dy along rows
+        self.realism = float(world.faults.camera_realism)
+        if self.realism > 0:  # its own generator: the world's draws stay as they are without it
+            self._realism_rng = np.random.default_rng((world.seed, 0x5EE))
+            self.clutter = make_clutter(world.arena, self._realism_rng, self.realism)
+            self._rgb_noise *= np.float32(1.0 + self.realism)  # grain: a real sensor is noisier
 
     def camera_origin(self) -> tuple[float, float, float, float]:
         px, py, th = self.world.pose
@@ -90,7 +96,18 @@ class CameraRenderer:
         c, s = np.float32(math.cos(th)), np.float32(math.sin(th))
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
+        if self.realism > 0:
+            k = self.clutter
+            stripe = np.asarray(STRIPE_RGB, np.float32)
+            height = np.float32(w.arena.wall_height)
+            texture_pass(
+                rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, stripe
+            )
         self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
+        if self.realism > 0:
+            gains, gu, gv, vignette = frame_light(self._realism_rng, self.clutter, self.realism)
+            blur = self.realism * abs(float(w.body.angular_velocity)) * EXPOSURE_S * spec.fx
+            light_pass(rgb, gains, np.float32(gu), np.float32(gv), np.float32(vignette), np.float32(blur))
         gain = np.float32(1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting))
         offset = int(w.rng.integers(0, 3 * depth.size))
         image = np.empty(rgb.shape, np.uint8)

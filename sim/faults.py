@@ -17,6 +17,13 @@ class Faults(BaseModel):
     grasp_failure: float = Field(0.0, ge=0, le=1, description="chance that a good grasp still fails")
     kidnap_at_s: float | None = Field(None, ge=0, description="teleport the robot to a random free pose then")
     lighting: float = Field(0.15, ge=0, le=1, description="frame-to-frame brightness variation (realistic noise)")
+    camera_realism: float = Field(
+        0.0,
+        ge=0,
+        le=1,
+        description="how hard the camera is: 0 plain renders, 1 as hard as real frames (textures, clutter,"
+        " light gradients, white-balance casts, exposure, motion blur, grain)",
+    )
     extra_wall: bool = Field(
         False, description="close a corridor of the prior map with a wall the robot is not told of"
     )

@@ -78,6 +78,7 @@ class SimWorld:
         self.profile = profile
         self.faults = faults or Faults()
         self.rng = np.random.default_rng(seed)
+        self.seed = seed
         if self.faults.extra_wall:
             from .faults import corridor_wall
 

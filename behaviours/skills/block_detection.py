@@ -9,6 +9,8 @@ that a painted 5 cm cube passes and the background does not:
   thin (a stripe or tape), is background;
 - a ragged blob (area well under its convex hull: cloth, skin, reflections) is background;
 - a blob much narrower than a block at the distance of its floor contact is a speck or a far thing;
+- where depth measures a blob: flat on the floor (tape, a board) or wider than two blocks (a poster,
+  a stain on a wall) is not a block;
 - balls share the block colours (the marker balls): on an RGB-D frame, a blob whose centre stands
   higher than a block can is left out; without depth its height is unknown (a near stack looks as
   high), so a round blob is a ball, and so is a pair of round-ish blobs of two colours stacked.
@@ -55,12 +57,12 @@ def white_balanced(rgb: np.ndarray) -> np.ndarray:
     """Grey-world white balance over the near-grey pixels (floor, walls; sampled every 2nd row and
     column): each channel is scaled so that their mean is neutral, by at most a third either way;
     unchanged when too few are grey or the cast is under 2%."""
-    f = rgb[::2, ::2].reshape(-1, 3).astype(np.float32)
-    high, low = f.max(axis=1), f.min(axis=1)
-    grey = (high - low < 0.2 * high) & (high > 40) & (high < 245)
-    if np.count_nonzero(grey) < len(f) // 20:
+    sample = np.ascontiguousarray(rgb[::2, ::2])
+    hsv = cv2.cvtColor(sample, cv2.COLOR_RGB2HSV)
+    grey = ((hsv[..., 1] < 51) & (hsv[..., 2] > 40) & (hsv[..., 2] < 245)).astype(np.uint8)  # S < 20%
+    if cv2.countNonZero(grey) < grey.size // 20:
         return rgb
-    mean = f[grey].mean(axis=0)
+    mean = np.array(cv2.mean(sample, grey)[:3])
     gains = np.clip(mean.mean() / np.maximum(mean, 1.0), 0.75, 1.33)
     if np.all(np.abs(gains - 1.0) < 0.02):
         return rgb
@@ -84,12 +86,14 @@ def _masks(rgb: np.ndarray, vision: VisionSpec) -> tuple[dict[str, np.ndarray], 
     strong, weak = {}, {}
     for colour, ranges in vision.colours.items():
         mask = np.zeros(hsv.shape[:2], np.uint8)
-        faint = np.zeros(hsv.shape[:2], np.uint8)
         for low, high in ranges:
             mask |= cv2.inRange(hsv, np.array(low, np.uint8), np.array(high, np.uint8))
-            near = (max(low[0] - HUE_SLACK, 0), low[1] // 2, low[2] // 2)
-            wide = (min(high[0] + HUE_SLACK, 180), high[1], high[2])
-            faint |= cv2.inRange(hsv, np.array(near, np.uint8), np.array(wide, np.uint8))
+        faint = np.zeros(hsv.shape[:2], np.uint8)
+        if cv2.countNonZero(mask):  # only a colour in view has a halo to measure
+            for low, high in ranges:
+                near = (max(low[0] - HUE_SLACK, 0), low[1] // 2, low[2] // 2)
+                wide = (min(high[0] + HUE_SLACK, 180), high[1], high[2])
+                faint |= cv2.inRange(hsv, np.array(near, np.uint8), np.array(wide, np.uint8))
         strong[colour], weak[colour] = mask, faint
     return strong, weak
 
@@ -154,6 +158,8 @@ def _blobs(
         for colour in group[1:]:
             fading |= faint[colour]
         fading &= ~union
+        if not cv2.countNonZero(union):
+            continue
         union = cv2.morphologyEx(union, cv2.MORPH_CLOSE, kernel)  # one blob across a cube's holes and edges
         count, labels, stats, centroids = cv2.connectedComponentsWithStats(union, connectivity=8)
         for label in range(1, count):
@@ -278,9 +284,23 @@ def _without_markers(blobs: list[_Blob]) -> list[_Blob]:
     return [b for b in blobs if id(b) not in dropped]
 
 
+FLAT_M = 0.02  # a blob whose pixels all stand lower than this (by depth) lies on the floor
+MAX_WIDTH_M = 0.13  # two blocks side by side, and a margin
+_DZ: dict[tuple, np.ndarray] = {}
+
+
+def _ray_dz(camera: CameraSpec) -> np.ndarray:
+    """Each pixel's ray's vertical component (per unit of the depth image's distance), cached."""
+    key = (camera.width, camera.height, camera.hfov, camera.vfov, camera.pitch)
+    if key not in _DZ:
+        _DZ[key] = pixel_rays(camera).dz
+    return _DZ[key]
+
+
 def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: float) -> BlockDetection | None:
     """Bearing and distances of one blob; None when it cannot be a block: narrower than a block at
-    its floor contact's distance, or (on an RGB-D frame) centred higher than a block can be."""
+    its floor contact's distance, or, where depth measures it, flat on the floor, wider than two
+    blocks, or centred higher than a block can be."""
     rays = pixel_rays(camera, np.array([blob.u]), np.array([blob.v]))
     length = float(rays.length[0])
     horizontal = float(rays.horizontal[0])
@@ -288,10 +308,16 @@ def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: floa
     analytic = vision.block_radius / math.sin(min(c * pixel_radius, math.pi / 2))
     measured = None
     if depth is not None:
-        values = depth[blob.y : blob.y + blob.h, blob.x : blob.x + blob.w][blob.mask]
-        values = values[np.isfinite(values)]
-        if values.size >= max(3, blob.area // 4):
-            measured = float(np.median(values)) * length
+        window = (slice(blob.y, blob.y + blob.h), slice(blob.x, blob.x + blob.w))
+        values = depth[window][blob.mask]
+        valid = np.isfinite(values)
+        if np.count_nonzero(valid) >= max(3, blob.area // 4):
+            measured = float(np.median(values[valid])) * length
+            heights = camera.z + values[valid] * _ray_dz(camera)[window][blob.mask][valid]
+            if float(np.percentile(heights, 95)) < FLAT_M:
+                return None  # flat on the floor: tape, paint, a board
+            if blob.w * measured / camera.fx > MAX_WIDTH_M:
+                return None  # wider than two blocks side by side: a poster, a bag, a stain
     ground = None
     bottom = blob.y + blob.h
     if bottom < camera.height - 1:  # the blob's lowest row is in the image: its floor contact
@@ -302,6 +328,8 @@ def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: floa
             expected_px = camera.fx * BLOCK_SIDE_M / max(ground, 1e-3)
             if blob.w < 0.4 * expected_px and blob.h < 0.4 * expected_px:
                 return None  # far smaller than a block standing there
+            if depth is not None and blob.w > 2.6 * expected_px:
+                return None  # on the robot's own RGB-D camera: wider than two blocks standing there
     fused = measured if measured is not None else ground if ground is not None else analytic
     if depth is not None and camera.z + fused / length * float(rays.dz[0]) > vision.max_block_height:
         return None  # centred higher than a block can be: a marker ball
