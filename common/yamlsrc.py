@@ -7,6 +7,8 @@ line and column. Only the YAML core types are built; a tag such as ``!!python/ob
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -180,24 +182,46 @@ class _Converter:
 
 
 def read_text(path: Path, display: str, max_bytes: int = MAX_FILE_BYTES) -> str:
-    """Read a user's file, refusing huge or undecodable ones with a clear message."""
+    """Read a user's file: a regular file only (not a FIFO or a device, which could block or never
+    end), at most `max_bytes`, UTF-8 without NUL; otherwise one clear error, located where it can be."""
     try:
-        size = path.stat().st_size
+        info = os.stat(path)
     except OSError as exc:
         raise UserError.single(display, "file", f"cannot read the file: {exc.strerror}") from None
-    if size > max_bytes:
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a FIFO, a device or a socket)"
+        raise UserError.single(display, "file", f"cannot read the file: it is {kind}", "give a regular file")
+    try:
+        with open(path, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise UserError.single(display, "file", f"cannot read the file: {exc.strerror}") from None
+    if len(data) > max_bytes:
         raise UserError.single(
             display,
             "too-large",
-            f"the file is {size / 1e6:.1f} MB; files of at most {max_bytes / 1e6:.0f} MB are read",
+            f"the file is over {max_bytes / 1e6:.0f} MB; files of at most {max_bytes / 1e6:.0f} MB are read",
             "split it into smaller files with include:",
         )
     try:
-        return path.read_text(encoding="utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise UserError.single(display, "encoding", f"the file is not UTF-8 text ({exc.reason})") from None
-    except OSError as exc:
-        raise UserError.single(display, "file", f"cannot read the file: {exc.strerror}") from None
+        line, col = _line_col(data, exc.start)
+        raise UserError.single(
+            display, "encoding", f"the file is not UTF-8 text ({exc.reason})", "save it as UTF-8", line, col
+        ) from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line, col = _line_col(data, len(text[:nul].encode("utf-8")))
+        raise UserError.single(display, "encoding", "the file holds a NUL character", "remove it", line, col)
+    return text
+
+
+def _line_col(data: bytes, offset: int) -> tuple[int, int]:
+    """The 1-based line and column (in characters) of byte `offset`; lines end at \\n."""
+    before = data[:offset]
+    line_start = before.rfind(b"\n") + 1
+    return before.count(b"\n") + 1, len(before[line_start:].decode("utf-8", "replace")) + 1
 
 
 def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:

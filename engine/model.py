@@ -14,7 +14,7 @@ Node = Any  # a node mapping, checked node by node by the loader (see NODE_FIELD
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class ParamSpec(Strict):

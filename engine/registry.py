@@ -21,7 +21,7 @@ Status = py_trees.common.Status
 class LeafArgs(BaseModel):
     """Base of every leaf's argument model: unknown arguments are errors, not silently ignored."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     skill_model: ClassVar[type[BaseModel] | None] = None
     skill_fields: ClassVar[dict[str, str]] = {}  # leaf argument -> the skill model's field
 

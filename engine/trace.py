@@ -23,6 +23,7 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from ..common.errors import UserError
 from ..common.messages import foxglove_pose, pose_in_frame, stamp  # noqa: F401  (re-exported)
 from .builder import BuiltTree
 from .registry import Status
@@ -216,6 +217,7 @@ class TraceData:
     complete: bool = False
     error: str = ""
     metadata: dict[str, str] = field(default_factory=dict)  # the run's: mission, seed, hal, map
+    skipped: int = 0  # messages that were not JSON (a foreign channel's), left out
 
     def topic(self, name: str) -> list[tuple[float, Any]]:
         return self.messages.get(name, [])
@@ -262,6 +264,9 @@ class TraceData:
 def read_trace(path: str | Path) -> TraceData:
     """Read a trace, complete or not: a file cut short (a killed run) yields what was flushed."""
     path = Path(path)
+    if not path.is_file():
+        what = "no such file" if not path.exists() else "not a regular file"
+        raise UserError.single(str(path), "file", f"cannot read the trace: {what}", "give a .mcap trace file")
     data = TraceData(path)
     channels: dict[int, str] = {}
     schemas: dict[int, str] = {}
@@ -275,7 +280,12 @@ def read_trace(path: str | Path) -> TraceData:
                     data.schemas[record.topic] = schemas.get(record.schema_id, "")
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id, str(record.channel_id))
-                    data.messages.setdefault(topic, []).append((record.log_time / 1e9, json.loads(record.data)))
+                    try:
+                        message = json.loads(record.data)
+                    except ValueError:  # a foreign channel's binary message: skipped, the rest is read
+                        data.skipped += 1
+                        continue
+                    data.messages.setdefault(topic, []).append((record.log_time / 1e9, message))
                 elif isinstance(record, Metadata) and record.name == "run":
                     data.metadata.update(record.metadata)
                 elif isinstance(record, Footer):

@@ -41,7 +41,7 @@ DEVICE_OF_CAPABILITY = {  # the HAL device role that provides each capability
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class DriveSpec(_Spec):
@@ -229,7 +229,7 @@ class PidGains(_Spec):
 class RobotProfile(BaseModel):
     """A robot: its name, what it can do, and the figures the HAL and the simulator use."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str
     description: str = ""

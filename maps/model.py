@@ -19,7 +19,11 @@ Point = tuple[float, float]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+MAX_WORLD_M = 50.0  # a side of the world rectangle: 25 M grid cells at 1 cm
+MAX_COORDINATE_M = 1000.0
 
 
 class Bounds(_Strict):
@@ -34,6 +38,13 @@ class Bounds(_Strict):
     def _positive(self) -> Bounds:
         if self.xmax <= self.xmin or self.ymax <= self.ymin:
             raise ValueError("the world rectangle must have xmax > xmin and ymax > ymin")
+        if self.xmax - self.xmin > MAX_WORLD_M or self.ymax - self.ymin > MAX_WORLD_M:
+            raise ValueError(
+                f"the world is {self.xmax - self.xmin:g} x {self.ymax - self.ymin:g} m; at most {MAX_WORLD_M:g} m"
+                " a side is accepted (a map in centimetres or millimetres? convert it to metres)"
+            )
+        if max(abs(self.xmin), abs(self.ymin), abs(self.xmax), abs(self.ymax)) > MAX_COORDINATE_M:
+            raise ValueError(f"the world lies over {MAX_COORDINATE_M:g} m from the origin: move it nearer")
         return self
 
     @property

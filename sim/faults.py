@@ -9,7 +9,7 @@ from ..common.errors import UserError, did_you_mean
 
 
 class Faults(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     sonar_dropout: float = Field(0.0, ge=0, le=1, description="extra chance that a sonar reading is lost")
     encoder_slip: float = Field(0.0, ge=0, le=1, description="standard deviation of wheel slip, as a fraction")

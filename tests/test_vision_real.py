@@ -104,3 +104,10 @@ def test_real_frames_score_well_above_the_first_detector():
     clean, empty = (int(x) for x in score["empty_frames_clean"].split("/"))
     assert score["precision"] >= 0.7 and score["recall"] >= 0.8 and clean >= 0.8 * empty
     assert score["red_orange_confusion"] <= 0.05
+
+
+def test_colour_seen_through_a_cubes_hole_is_not_another_block():
+    image = floor()
+    cv2.rectangle(image, (50, 60), (89, 99), GREEN, -1)
+    cv2.circle(image, (70, 80), 5, RED, -1)  # the red block behind, through the hole
+    assert [d.colour for d in detect(image)] == ["green"]

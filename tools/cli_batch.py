@@ -44,6 +44,7 @@ def batch(
     from ..maps.io import load_map
     from ..sim.faults import Faults
     from . import batch as batching
+    from .outputs import claim_folder
 
     names = [m.strip() for m in missions.split(",") if m.strip()]
     try:
@@ -52,6 +53,7 @@ def batch(
         for path in maps or []:
             load_map(path)
         Faults.parse(faults)
+        claim_folder(output, "-o")  # before any run: the results must have somewhere to go
     except UserError as exc:
         raise fail(exc) from None
     trace_dir = str(output / "traces") if traces else None

@@ -7,11 +7,16 @@ from typing import Annotated
 
 import typer
 
-from .cli_support import (
-    err,
-    load_map_or_exit,
-    out,
-)
+from ..common.errors import UserError
+from .cli_support import ForceOption, err, fail, load_map_or_exit, out
+from .outputs import claim_output, write_atomically
+
+
+def _claim(output: Path, option: str, inputs: list[Path], force: bool) -> None:
+    try:
+        claim_output(output, option, inputs, force)
+    except UserError as exc:
+        raise fail(exc) from None
 
 
 def map_show(
@@ -20,13 +25,16 @@ def map_show(
     ] = None,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="write a picture (.png, .svg, .pdf)")] = None,
     goal_is_site: Annotated[bool, typer.Option(help="legacy maps: the robot goal is the construction site")] = True,
+    force: ForceOption = False,
 ) -> None:
     """Describe a map, or draw it: walls, hidden walls dashed, blocks in their colours, markers, start, site."""
+    if output is not None:
+        _claim(output, "-o", [file] if file else [], force)
     arena = load_map_or_exit(file, goal_is_site)
     if output is not None:
         from ..maps.draw import draw_map
 
-        draw_map(arena, output)
+        write_atomically(output, lambda tmp: draw_map(arena, tmp))
         err.print(f"wrote {output}", highlight=False)
         return
     b = arena.bounds
@@ -49,27 +57,33 @@ def map_convert(
     file: Annotated[Path, typer.Argument(help="map file to convert")],
     output: Annotated[Path, typer.Option("-o", "--output", help="the YAML arena to write")],
     goal_is_site: Annotated[bool, typer.Option(help="legacy maps: the robot goal is the construction site")] = True,
+    force: ForceOption = False,
 ) -> None:
     """Convert a map (either legacy format) to the YAML arena format."""
     from ..maps.arena_yaml import save_arena_yaml
 
-    save_arena_yaml(load_map_or_exit(file, goal_is_site), output)
+    _claim(output, "-o", [file], force)
+    arena = load_map_or_exit(file, goal_is_site)
+    write_atomically(output, lambda tmp: save_arena_yaml(arena, tmp))
     err.print(f"wrote {output}", highlight=False)
 
 
 def map_generate(
     seed: Annotated[int, typer.Option(help="the arena's seed: the same seed gives the same arena")] = 0,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="write the YAML here (default: print)")] = None,
+    force: ForceOption = False,
 ) -> None:
     """Generate a random challenge-like arena, checked for reachability."""
     from ..maps.arena_yaml import arena_to_yaml
     from ..maps.generate import generate_arena
 
+    if output is not None:
+        _claim(output, "-o", [], force)
     text = arena_to_yaml(generate_arena(seed))
     if output is None:
         print(text, end="")
     else:
-        output.write_text(text, encoding="utf-8")
+        write_atomically(output, lambda tmp: tmp.write_text(text, encoding="utf-8"))
         err.print(f"wrote {output}", highlight=False)
 
 

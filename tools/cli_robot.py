@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..common.errors import UserError
-from .cli_support import fail, make_backend
+from .cli_support import ForceOption, fail, make_backend
 
 
 def board_emulator(
@@ -61,6 +61,7 @@ def replay(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="the replay's own trace")] = None,
     blackboard: Annotated[bool, typer.Option(help="count different blackboard writes as divergence too")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="override a mission parameter: name=value")] = None,
+    force: ForceOption = False,
 ) -> None:
     """Run a mission against a recorded run's sensor data, open loop, and report the first tick where
     its decisions (node statuses, which nodes were ticked) differ from the recording. Exit 0 when
@@ -74,13 +75,17 @@ def replay(
     from ..hal.replay import make_replay_hal
     from ..maps.io import load_map
     from .cli_trace import print_divergence
+    from .outputs import claim_output
     from .rounds import play_round
     from .trace_report import Timeline, first_divergence
 
     out = Console()
-    if not recording.exists():
-        raise fail(UserError.single(str(recording), "file", "no such trace file"))
-    data = read_trace(recording)
+    try:
+        if output is not None:
+            claim_output(output, "-o", [recording, *([mission] if mission else [])], force)
+        data = read_trace(recording)
+    except UserError as exc:
+        raise fail(exc) from None
     meta = data.metadata
     try:
         path = mission or (Path(meta["mission"]) if meta.get("mission") else None)

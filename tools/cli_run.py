@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import signal
 import time
 from dataclasses import dataclass
@@ -11,8 +12,9 @@ from typing import Annotated
 
 import typer
 
-from ..common.errors import UserError
+from ..common.errors import Diagnostic, Location, UserError
 from .cli_support import (
+    ForceOption,
     SetOption,
     bundled_mission,
     err,
@@ -23,6 +25,7 @@ from .cli_support import (
     setup_logging,
 )
 
+COMMAND_LINE = "<command line>"
 RunOption = Annotated[bool, typer.Option("--json", help="print the result as one JSON object")]
 
 
@@ -59,6 +62,7 @@ def run(
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
+    force: ForceOption = False,
 ) -> None:
     """Run a mission. Exit 0 when it succeeded, 1 when not, 2 on bad input, 130/143 on a signal.
 
@@ -81,6 +85,7 @@ def run(
             overrides or [],
             camera,
             record_frames,
+            force,
         )
     )
 
@@ -100,6 +105,7 @@ def sim(
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
+    force: ForceOption = False,
 ) -> None:
     """One full round in the headless simulation: blocks collected, towers and their distance from
     the site, time used, the fallback switch, localization error against the truth. Exit 0 when a
@@ -121,6 +127,7 @@ def sim(
             overrides or [],
             None,
             record_frames,
+            force,
         )
     )
 
@@ -144,6 +151,20 @@ class RunOptions:
     overrides: list[str]
     camera: str | None = None
     record_frames: bool = False
+    force: bool = False
+
+
+def check_numbers(o: RunOptions) -> None:
+    """Refuse a round length, tick rate or seed that no round can have (exit 2 before anything runs)."""
+    problems = []
+    if o.duration is not None and not (math.isfinite(o.duration) and 0 < o.duration <= 86400):
+        problems.append(f"--duration {o.duration}: a round lasts more than 0 s and at most a day (86400 s)")
+    if not (math.isfinite(o.rate) and 0.1 <= o.rate <= 1000):
+        problems.append(f"--rate {o.rate}: the tick rate is from 0.1 to 1000 Hz")
+    if not 0 <= o.seed < 2**63:
+        problems.append(f"--seed {o.seed}: a seed is from 0 to 2^63 - 1")
+    if problems:
+        raise UserError([Diagnostic(Location(COMMAND_LINE, 1, 1), "bad-option", p) for p in problems])
 
 
 def execute(o: RunOptions) -> None:
@@ -151,9 +172,14 @@ def execute(o: RunOptions) -> None:
     from ..engine.device_check import check_devices
     from ..engine.loader import load_mission, parse_overrides
     from ..hal.freshness import HalFault
+    from .outputs import claim_output
     from .rounds import FAULT_EXIT, play_round, record_connection_fault
 
     path = o.mission or bundled_mission("primary.yaml")
+    try:
+        check_numbers(o)
+    except UserError as exc:
+        raise fail(exc) from None
     prior = None
     trace_path = None
     map_label = str(o.map_file.resolve()) if o.map_file else "bundled:default"
@@ -161,6 +187,10 @@ def execute(o: RunOptions) -> None:
         loaded = load_mission(path, parse_overrides(o.overrides or []))
         if not o.no_trace:
             trace_path = o.trace or Path("runs") / f"{loaded.name}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
+            if o.trace is None:
+                trace_path.parent.mkdir(parents=True, exist_ok=True)
+            inputs = [Path(f) for f in loaded.files] + [path] + ([o.map_file] if o.map_file else [])
+            claim_output(trace_path, "--trace", inputs, o.force)
         if o.hal.startswith(("serial:", "ros2")):
             prior = load_map_or_exit(o.map_file).prior()
         backend = make_backend(o.hal, loaded.robot, o.map_file, o.seed, o.faults, o.realtime, o.camera)

@@ -14,6 +14,8 @@ from rich.console import Console
 
 from ..common.errors import UserError, format_diagnostics
 
+ForceOption = Annotated[bool, typer.Option("--force", help="replace an existing file that shelterbot did not write")]
+
 
 def fail(exc: UserError, code: int = 2) -> typer.Exit:
     """Print the diagnostics (file, line, column, what to do) and return the exit to raise."""

@@ -13,7 +13,7 @@ from rich.table import Table
 from rich.tree import Tree
 
 from ..common.errors import UserError
-from .cli_support import fail
+from .cli_support import ForceOption, fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
 out = Console()
@@ -23,12 +23,22 @@ TraceFile = Annotated[Path, typer.Argument(help="trace file (.mcap)")]
 _STYLE = {"success": "green", "failure": "red", "running": "yellow", "not ticked": "dim", "invalid": "dim"}
 
 
+def _claim(output: Path, option: str, inputs: list[Path], force: bool) -> None:
+    from .outputs import claim_output
+
+    try:
+        claim_output(output, option, inputs, force)
+    except UserError as exc:
+        raise fail(exc) from None
+
+
 def _read(file: Path):
     from ..engine.trace import read_trace
 
-    if not file.exists():
-        raise fail(UserError.single(str(file), "file", "no such trace file"))
-    data = read_trace(file)
+    try:
+        data = read_trace(file)
+    except UserError as exc:
+        raise fail(exc) from None
     if not data.trees():
         raise fail(
             UserError.single(
@@ -191,11 +201,14 @@ def trace_view(
     file: TraceFile,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="the page (default: beside the trace)")] = None,
     open_: Annotated[bool, typer.Option("--open", help="open the page in a browser")] = False,
+    force: ForceOption = False,
 ) -> None:
     """Write one self-contained HTML page of the run: timeline, tree, map, camera, blackboard, plots."""
     from .viewer import write_page
 
-    page = write_page(_read(file), output or file.with_suffix(".html"))
+    target = output or file.with_suffix(".html")
+    _claim(target, "-o", [file], force)
+    page = write_page(_read(file), target)
     out.print(f"wrote {page} ({page.stat().st_size / 1e6:.1f} MB)", highlight=False)
     if open_:
         webbrowser.open(page.resolve().as_uri())
@@ -208,11 +221,13 @@ def trace_export(
     fps: Annotated[int, typer.Option(help="frames per second of the animation", min=1, max=60)] = 10,
     speed: Annotated[float, typer.Option(help="seconds of the run per second of animation", min=0.1)] = 10.0,
     width: Annotated[int, typer.Option(help="width in pixels", min=120, max=2000)] = 480,
+    force: ForceOption = False,
 ) -> None:
     """The map view as an animation (GIF or MP4) for reports."""
     from .trace_export import export_animation
 
     if output.suffix.lower() not in (".gif", ".mp4"):
         raise typer.BadParameter("the output must end in .gif or .mp4", param_hint="--output")
+    _claim(output, "-o", [file], force)
     frames = export_animation(_read(file), output, fps=fps, speed=speed, width=width)
     out.print(f"wrote {output} ({frames} frames, {output.stat().st_size / 1e6:.1f} MB)", highlight=False)

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from ..common.errors import UserError
+from ..common.yamlsrc import read_text
 
 Box = tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels
 
@@ -82,7 +83,7 @@ class Score:
 def load_truth(path: Path) -> list[LabelledFrame]:
     """The frames of a `truth.json` (paths beside it), in file order; a clear error on a bad file."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_text(path, str(path)))
         frames = []
         for name, entry in data.items():
             objects = tuple(

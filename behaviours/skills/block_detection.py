@@ -238,20 +238,16 @@ def _inside(small: _Blob, big: _Blob) -> float:
 
 
 def _without_fragments(blobs: list[_Blob], gap: int, small: int) -> list[_Blob]:
-    """Leave out a blob mostly inside a bigger one of its colour (a piece of the same block), and one
-    under `small` pixels touching a far bigger blob of another colour (a colour fringe on its edge)."""
+    """Leave out a blob mostly inside a bigger one of its colour (a piece of the same block), one
+    under `small` pixels touching a far bigger blob of another colour (a colour fringe on its edge),
+    and one within the outline of a far bigger blob of another colour (seen through its hole)."""
     kept = []
     for blob in blobs:
         part = any(o.colour == blob.colour and o.area > blob.area and _inside(blob, o) >= 0.5 for o in blobs)
-        fringe = (
-            any(
-                o.colour != blob.colour and o.area >= 4 * blob.area and _near(blob, o, gap)
-                for o in blobs
-                if o is not blob
-            )
-            and blob.area < small
-        )
-        if not (part or fringe):
+        bigger = [o for o in blobs if o.colour != blob.colour and o.area >= 4 * blob.area]
+        fringe = blob.area < small and any(_near(blob, o, gap) for o in bigger)
+        through = any(_inside(blob, o) >= 0.8 for o in bigger)
+        if not (part or fringe or through):
             kept.append(blob)
     return kept
 

@@ -40,7 +40,7 @@ class Pid:
 
 
 class FollowerParams(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     max_speed: float = Field(0.3, gt=0, le=0.5, description="top forward speed", json_schema_extra={"unit": "m/s"})
     max_turn: float = Field(1.5, gt=0, description="rad/s")

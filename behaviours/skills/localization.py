@@ -31,7 +31,7 @@ ROBOT_CLEARANCE_M = 0.19
 
 
 class LocalizationParams(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     particles: int = Field(1000, ge=10, le=20000, description="number of particles")
     model: Literal["document", "likelihood"] = Field("document", description="measurement model")

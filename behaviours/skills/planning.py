@@ -33,7 +33,7 @@ Pose = tuple[float, float, float]
 
 
 class PlannerConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     algorithm: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = Field("rrt", description="the planner")
     time_budget_s: float = Field(

@@ -23,7 +23,7 @@ from .control import Pid
 
 
 class WallParams(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     target: float = Field(0.2, gt=0, description="m between the left side and the wall")
     speed: float = Field(0.2, gt=0, le=0.5, description="m/s along the wall")

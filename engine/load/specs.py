@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -120,6 +121,10 @@ def check_param_value(spec: ParamSpec, value: Any) -> str:
     types = {"bool": (bool,), "int": (int,), "float": (int, float), "str": (str,)}
     if not isinstance(value, types[spec.type]) or (spec.type in ("int", "float") and isinstance(value, bool)):
         return f"expected {spec.type}, got {value!r}"
+    if spec.type == "float" and not math.isfinite(value):
+        return f"{value!r} is not a finite number"
+    if spec.type == "int" and abs(value) > 10**15:
+        return f"{value} is out of range (at most 10^15 either way)"
     if spec.min is not None and value < spec.min:
         return f"{value!r} is below the minimum {spec.min:g}"
     if spec.max is not None and value > spec.max:
@@ -138,6 +143,8 @@ def parse_param_text(spec: ParamSpec, text: str) -> tuple[Any, str]:
                 return None, f"expected true or false, got {text!r}"
             value: Any = low in ("true", "1", "yes", "on")
         elif spec.type == "int":
+            if len(text.strip().lstrip("+-")) > 18:
+                return None, f"{text[:20]!r}... is too long for an int"
             value = int(text)
         elif spec.type == "float":
             value = float(text)

@@ -1,0 +1,148 @@
+"""Hostile inputs: nothing a user has is overwritten, every read is bounded, numbers are finite, and
+each problem is one located error (exit 2), never a traceback or a hang."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.writer import Writer
+from typer.testing import CliRunner
+
+from shelterbot.engine.trace import read_trace
+from shelterbot.tools.cli import app
+
+ROOT = Path(__file__).parent.parent
+PATROL = ROOT / "missions" / "examples" / "patrol.yaml"
+LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
+CLI = [sys.executable, "-m", "shelterbot.tools.cli"]
+runner = CliRunner()
+
+
+def cli(*args: str, timeout: float = 60):
+    """Run shelterbot in a subprocess (a hang fails the test by its timeout)."""
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def patrol_trace(tmp_path):
+    trace = tmp_path / "run.mcap"
+    done = runner.invoke(app, ["run", str(PATROL), "--hal", "clock", "--trace", str(trace), "-q", "--json"])
+    assert done.exit_code == 0, done.output
+    return trace
+
+
+def test_no_command_replaces_its_own_input(tmp_path, patrol_trace):
+    mission = tmp_path / "m.yaml"
+    shutil.copy(PATROL, mission)
+    before = {p: p.read_bytes() for p in (mission, patrol_trace)}
+    cases = [
+        ["trace", "view", str(patrol_trace), "-o", str(patrol_trace)],
+        ["replay", str(patrol_trace), str(mission), "-o", str(patrol_trace)],
+        ["run", str(mission), "--hal", "clock", "--trace", str(mission)],
+        ["map", "convert", str(ROOT / "maps" / "arenas" / "default.yaml"), "-o", str(mission)],
+    ]
+    for args in cases:
+        done = runner.invoke(app, args)
+        assert done.exit_code == 2, (args, done.output)
+        assert "[output-is-input]" in done.stderr or "[output-exists]" in done.stderr, done.stderr
+    assert {p: p.read_bytes() for p in before} == before
+
+
+def test_an_existing_file_shelterbot_did_not_write_needs_force(tmp_path, patrol_trace):
+    notes = tmp_path / "notes.html"
+    notes.write_text("my notes")
+    refused = runner.invoke(app, ["trace", "view", str(patrol_trace), "-o", str(notes)])
+    assert refused.exit_code == 2 and "--force" in refused.stderr and notes.read_text() == "my notes"
+    again = runner.invoke(app, ["trace", "view", str(patrol_trace), "-o", str(tmp_path / "page.html")])
+    assert again.exit_code == 0
+    twice = runner.invoke(app, ["trace", "view", str(patrol_trace), "-o", str(tmp_path / "page.html")])
+    assert twice.exit_code == 0  # its own page may be written again
+    forced = runner.invoke(app, ["trace", "view", str(patrol_trace), "-o", str(notes), "--force"])
+    assert forced.exit_code == 0 and "my notes" not in notes.read_text()
+
+
+def test_batch_into_a_file_is_refused_before_any_round_runs(tmp_path):
+    target = tmp_path / "results"
+    target.write_text("not a folder")
+    done = runner.invoke(app, ["batch", "--arenas", "1", "--missions", "primary", "-o", str(target)])
+    assert done.exit_code == 2 and "is a file, not a folder" in done.stderr
+    assert target.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("where", ["mission", "map", "robot", "trace"])
+def test_fifos_and_devices_are_refused_not_read(tmp_path, where):
+    fifo = tmp_path / ("x.mcap" if where == "trace" else "x.yaml")
+    os.mkfifo(fifo)
+    args = {
+        "mission": ["validate", str(fifo)],
+        "map": ["map", "show", str(fifo)],
+        "robot": ["validate", str(PATROL), "--robot", str(fifo)],
+        "trace": ["trace", "info", str(fifo)],
+    }[where]
+    done = cli(*args, timeout=30)  # a read of a FIFO with no writer would block for ever
+    said = done.stdout + done.stderr  # validate reports on stdout, the other commands on stderr
+    assert done.returncode in (1, 2) and "not a regular file" in said, said
+    assert "Traceback" not in said
+    zero = cli("validate", "/dev/zero", timeout=30)
+    assert zero.returncode in (1, 2) and "not a regular file" in zero.stdout
+
+
+def test_non_utf8_bytes_and_nul_are_located(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(b"mission: x\ntree:\n  wait: 1\n# caf\xe9\n")
+    done = cli("validate", str(bad))
+    assert f"{bad}:4:6: error: the file is not UTF-8 text" in done.stdout
+    nul = tmp_path / "nul.yaml"
+    nul.write_bytes(b"mission: x\ntree:\n  wait: 1\n  \x00\n")
+    assert f"{nul}:4:3: error: the file holds a NUL" in cli("validate", str(nul)).stdout
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "mission: x\nround:\n  duration_s: .inf\ntree:\n  wait: 1\n",
+        "mission: x\ntree:\n  wait: .nan\n",
+        "mission: x\nround:\n  duration_s: 1e400\ntree:\n  wait: 1\n",
+    ],
+)
+def test_non_finite_numbers_in_a_mission_are_refused_where_they_are(tmp_path, text):
+    path = tmp_path / "m.yaml"
+    path.write_text(text)
+    done = cli("validate", str(path))
+    assert done.returncode == 1 and "finite number" in done.stdout and f"{path}:3:" in done.stdout
+
+
+def test_bad_numbers_on_the_command_line_are_usage_errors():
+    for args in (["--duration", "-5"], ["--duration", "nan"], ["--duration", "inf"], ["--seed", "-1"]):
+        done = runner.invoke(app, ["run", str(PATROL), "--hal", "clock", "--no-trace", *args])
+        assert done.exit_code == 2 and "[bad-option]" in done.stderr, (args, done.output)
+    nan = runner.invoke(app, ["validate", str(ROOT / "missions" / "primary.yaml"), "--set", "rest_after_failure_s=nan"])
+    assert "not a finite number" in nan.stdout
+
+
+def test_a_world_too_big_to_be_metres_is_refused(tmp_path):
+    path = tmp_path / "big.yaml"
+    path.write_text("name: big\nbounds: {xmin: 0, ymin: 0, xmax: 300, ymax: 3}\nstart: {x: 1, y: 1}\n")
+    done = cli("map", "show", str(path))
+    assert done.returncode == 2 and f"{path}:2:" in done.stderr and "at most 50 m" in done.stderr
+
+
+def test_a_foreign_binary_message_does_not_stop_the_trace_reader(tmp_path, patrol_trace):
+    mixed = tmp_path / "mixed.mcap"
+    original = read_trace(patrol_trace)
+    with open(mixed, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="another tool")
+        foreign = writer.register_channel("/camera/raw", "cdr", writer.register_schema("x", "ros2msg", b""))
+        writer.add_message(foreign, 0, b"\x00\x01\xff binary", 0)
+        schema = writer.register_schema("shelterbot.Tree", "jsonschema", b"{}")
+        tree = writer.register_channel("/shelterbot/tree", "json", schema)
+        for t, message in original.topic("/shelterbot/tree"):
+            writer.add_message(tree, int(t * 1e9), json.dumps(message).encode(), int(t * 1e9))
+        writer.finish()
+    data = read_trace(mixed)
+    assert data.skipped == 1 and len(data.trees()) == len(original.trees()) >= 1
