@@ -1,8 +1,25 @@
-"""Shared test set-up: the toy leaves are registered for every test."""
+"""Shared test set-up: the toy leaves are registered for every test; a camera video for boards without one."""
 
 import sys
 from pathlib import Path
 
+import cv2
+import numpy as np
+import pytest
+
 sys.path.insert(0, str(Path(__file__).parent))
 
 import toy_leaves  # noqa: F401  (registers the toy leaves)
+
+
+@pytest.fixture(scope="session")
+def camera_video(tmp_path_factory) -> Path:
+    """A 70 s, 10 frames a second video of a grey floor, for `--camera opencv:FILE` on a board that
+    has no camera of its own (read a frame per tick, so every reading is fresh)."""
+    path = tmp_path_factory.mktemp("camera") / "floor.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
+    rng = np.random.default_rng(0)
+    for _ in range(700):
+        writer.write(np.clip(96 + rng.normal(0, 3, (120, 160, 3)), 0, 255).astype(np.uint8))
+    writer.release()
+    return path

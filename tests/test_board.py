@@ -138,7 +138,8 @@ class Emulator:
                 self.poll_lines()
                 break
             time.sleep(0.02)
-        raise AssertionError(f"the emulator never said {text!r}; it said: {self.lines[-10:]} {self.proc.stderr.read()}")
+        said = self.proc.stderr.read() if self.proc.poll() is not None else ""  # a live pipe would block
+        raise AssertionError(f"the emulator never said {text!r}; it said: {self.lines[-10:]} {said}")
 
     def truths(self) -> list[tuple[float, float, float, float]]:
         self.poll_lines()
@@ -257,7 +258,7 @@ def test_the_board_watchdog_stops_the_motors_when_the_laptop_goes_quiet(emulator
         port.close()
 
 
-def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulator, tmp_path):
+def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulator, tmp_path, camera_video):
     board = emulator("--seed", "1")
     trace = tmp_path / "unplugged.mcap"
     run = subprocess.Popen(
@@ -267,6 +268,8 @@ def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulat
             str(PRIMARY),
             "--hal",
             f"serial:{board.path}?reconnect_s=1",
+            "--camera",
+            f"opencv:{camera_video}",
             "--duration",
             "60",
             "--trace",
@@ -291,7 +294,7 @@ def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulat
     assert data.events()[-1]["event"] == "stop" and "unplugged" in data.events()[-1]["reason"]
 
 
-def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emulator, tmp_path):
+def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emulator, tmp_path, camera_video):
     link = tmp_path / "robot-tty"
     board = emulator("--seed", "1", "--link", str(link))
     run = subprocess.Popen(
@@ -301,6 +304,8 @@ def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emu
             str(PRIMARY),
             "--hal",
             f"serial:{link}?reconnect_s=5",
+            "--camera",
+            f"opencv:{camera_video}",
             "--duration",
             "12",
             "--no-trace",
@@ -323,11 +328,24 @@ def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emu
     assert len([ln for ln in board.lines if "hello" in ln]) == 2  # the laptop said hello again
 
 
-def test_ctrl_c_stops_every_actuator_on_the_board_and_closes_the_trace(emulator, tmp_path):
+def test_ctrl_c_stops_every_actuator_on_the_board_and_closes_the_trace(emulator, tmp_path, camera_video):
     board = emulator("--seed", "1")
     trace = tmp_path / "interrupted.mcap"
     run = subprocess.Popen(
-        [*CLI, "run", str(PRIMARY), "--hal", f"serial:{board.path}", "--duration", "60", "--trace", str(trace), "-q"],
+        [
+            *CLI,
+            "run",
+            str(PRIMARY),
+            "--hal",
+            f"serial:{board.path}",
+            "--camera",
+            f"opencv:{camera_video}",
+            "--duration",
+            "60",
+            "--trace",
+            str(trace),
+            "-q",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

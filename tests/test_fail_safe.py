@@ -40,10 +40,24 @@ MATRIX = {
 }
 
 
-def _run_against(board: HostileBoard, trace: Path, duration: float = 30) -> subprocess.CompletedProcess:
+def _run_against(board: HostileBoard, trace: Path, camera: Path, duration: float = 30) -> subprocess.CompletedProcess:
     hal = f"serial:{board.path}?hello_s=1.5"
     return subprocess.run(
-        [*CLI, "run", str(PRIMARY), "--hal", hal, "--duration", str(duration), "--trace", str(trace), "--json", "-q"],
+        [
+            *CLI,
+            "run",
+            str(PRIMARY),
+            "--hal",
+            hal,
+            "--camera",
+            f"opencv:{camera}",
+            "--duration",
+            str(duration),
+            "--trace",
+            str(trace),
+            "--json",
+            "-q",
+        ],
         capture_output=True,
         text=True,
         timeout=120,
@@ -51,12 +65,12 @@ def _run_against(board: HostileBoard, trace: Path, duration: float = 30) -> subp
 
 
 @pytest.mark.parametrize("mode", list(MATRIX))
-def test_a_hostile_board_gets_stop_a_fault_exit_and_a_closed_trace(mode, tmp_path):
+def test_a_hostile_board_gets_stop_a_fault_exit_and_a_closed_trace(mode, tmp_path, camera_video):
     good_s, words = MATRIX[mode]
     board = HostileBoard(mode, good_s=good_s)
     trace = tmp_path / f"{mode}.mcap"
     try:
-        done = _run_against(board, trace)
+        done = _run_against(board, trace, camera_video)
     finally:
         board.close()
     assert done.returncode == FAULT_EXIT, (done.returncode, done.stderr[-2000:])
@@ -79,11 +93,11 @@ def test_a_hostile_board_gets_stop_a_fault_exit_and_a_closed_trace(mode, tmp_pat
         assert P.Msg.WHEEL_PWM in kinds[:first_stop]
 
 
-def test_reports_that_stop_decoding_mid_run_stop_the_robot_within_half_a_second(tmp_path):
+def test_reports_that_stop_decoding_mid_run_stop_the_robot_within_half_a_second(tmp_path, camera_video):
     board = HostileBoard("bad_crc", good_s=4.0)
     trace = tmp_path / "mid.mcap"
     try:
-        done = _run_against(board, trace)
+        done = _run_against(board, trace, camera_video)
     finally:
         board.close()
     assert done.returncode == FAULT_EXIT, done.stderr[-2000:]
