@@ -34,9 +34,9 @@ MATRIX = {
     "no_delimiter": (0.0, "waiting for a delimiter"),
     "bad_ack": (0.0, "no HELLO_ACK decoded"),
     "wrong_version": (0.0, "protocol version"),
-    "stale": (4.0, "stale sensor report"),
+    "stale": (4.0, "stale"),  # the board's report, or a device reading from it: whichever check sees it first
     "stuck": (4.0, "stuck sensor report"),
-    "hang": (4.0, "stale sensor report"),
+    "hang": (4.0, "stale"),
 }
 
 

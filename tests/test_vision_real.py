@@ -111,3 +111,13 @@ def test_colour_seen_through_a_cubes_hole_is_not_another_block():
     cv2.rectangle(image, (50, 60), (89, 99), GREEN, -1)
     cv2.circle(image, (70, 80), 5, RED, -1)  # the red block behind, through the hole
     assert [d.colour for d in detect(image)] == ["green"]
+
+
+def test_a_block_in_a_bottom_corner_is_found_but_a_stripe_cut_by_the_side_is_not():
+    """Turning towards a block beside it, the robot sees it cut by the side and the bottom of the frame."""
+    near = floor()
+    cv2.rectangle(near, (0, 103), (29, 119), GREEN, -1)
+    assert [d.colour for d in detect(near)] == ["green"]
+    stripe = floor()
+    cv2.rectangle(stripe, (110, 40), (159, 55), BLUE, -1)
+    assert detect(stripe) == []

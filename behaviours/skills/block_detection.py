@@ -190,8 +190,10 @@ def _block_shaped(blob: _Blob, camera: CameraSpec, scale: float) -> bool:
     """The shape checks a block passes: not a stripe, not ragged (fills in `solidity` and `round_fit`)."""
     if blob.y + blob.h <= horizon_row(camera):
         return False  # wholly above the horizon: nothing standing on the floor is (the camera is higher)
-    if (blob.x == 0 or blob.x + blob.w >= camera.width) and blob.w > blob.h:
-        return False  # cut by the side of the image and wider than tall: a stripe going on out of view
+    at_side = blob.x == 0 or blob.x + blob.w >= camera.width
+    if at_side and blob.w > blob.h and blob.y + blob.h < camera.height:
+        return False  # cut by the side, wider than tall, above the bottom: a stripe going on out of view
+        # (in a bottom corner it is near the robot, as a block is when the robot turns to it)
     if blob.w > 0.6 * camera.width:
         return False  # wider than a block is even at the gripper: a wall stripe, the floor, a platform
     small = max(blob.w, blob.h) < SMALL_PX * math.sqrt(scale)
