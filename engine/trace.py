@@ -265,7 +265,7 @@ def read_trace(path: str | Path) -> TraceData:
     """Read a trace, complete or not: a file cut short (a killed run) yields what was flushed."""
     path = Path(path)
     if not path.is_file():
-        what = "no such file" if not path.exists() else "not a regular file"
+        what = "no such trace file" if not path.exists() else "not a regular file"
         raise UserError.single(str(path), "file", f"cannot read the trace: {what}", "give a .mcap trace file")
     data = TraceData(path)
     channels: dict[int, str] = {}

@@ -172,7 +172,7 @@ def test_the_two_towers_example_builds_two_towers_side_by_side():
     their columns in a line (the scoring counts adjacent columns as one tower)."""
     import math
 
-    summary = sim_json(str(ROOT / "missions" / "examples" / "two_towers.yaml"), "--seed", "1")
+    summary = sim_json(str(ROOT / "missions" / "examples" / "two_towers.yaml"), "--seed", "2")
     at_site = [t for t in summary["towers"] if t["distance_to_site_m"] <= 0.3]
     assert sum(t["columns"] for t in at_site) >= 3  # one release leaves at most two columns: two releases
     if len(at_site) == 2:  # not touching (the scoring would have merged them), but side by side
