@@ -69,6 +69,16 @@ def test_sonar_calibration_against_the_emulator_fits_the_conversion_and_writes_t
     assert again.sonar == sonar and again.arm == RSS.arm
 
 
+def calibrate_vision(profile_file, folder) -> subprocess.CompletedProcess:
+    """`shelterbot calibrate vision --profile FILE --images FOLDER`, as a user runs it."""
+    return subprocess.run(
+        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(folder)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
 def _render(blocks, seed=0):
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=3), start=Pose(x=1.0, y=1.5), blocks=blocks)
     return make_sim_hal(arena, RSS, seed).devices["camera"].read().rgb
@@ -86,12 +96,7 @@ def test_vision_calibration_from_a_folder_of_frames_and_masks_finds_the_blocks_a
         cv2.imwrite(str(folder / f"frame{i}.png"), cv2.cvtColor(with_block, cv2.COLOR_RGB2BGR))
         cv2.imwrite(str(folder / f"frame{i}.{colour}.png"), mask)
     profile_file = tmp_path / "robot.yaml"
-    done = subprocess.run(
-        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(folder)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = calibrate_vision(profile_file, folder)
     assert done.returncode == 0, done.stderr
     assert "red:" in done.stdout and "recall" in done.stdout
     profile = load_profile(str(profile_file))
@@ -165,12 +170,7 @@ def test_vision_calibration_takes_dotted_frame_names_and_prints_held_out_figures
     for k in range(4):
         _frame_with_mask(tmp_path, f"6.14{k}", "green", (40, 150 + 5 * k, 60), seed=k)  # '6.140' is a frame
     profile_file = tmp_path / "robot.yaml"
-    done = subprocess.run(
-        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = calibrate_vision(profile_file, tmp_path)
     assert done.returncode == 0, done.stderr
     assert "4-fold held out: precision 1.00, recall 1.00" in done.stdout
     assert "Warning" not in done.stderr and "warning" not in done.stdout.lower()
@@ -181,11 +181,6 @@ def test_vision_calibration_refuses_thresholds_that_take_in_the_floor_and_writes
     for k in range(3):  # the "block" marked is the floor's own green-grey: no threshold can keep it apart
         _frame_with_mask(tmp_path, f"floor{k}", "green", (88, 104, 94), seed=k, floor=(88, 104, 94))
     profile_file = tmp_path / "robot.yaml"
-    done = subprocess.run(
-        [*CLI, "calibrate", "vision", "--profile", str(profile_file), "--images", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = calibrate_vision(profile_file, tmp_path)
     assert done.returncode == 2 and "[takes-background]" in done.stderr, done.stderr
     assert not profile_file.exists() and not list(tmp_path.glob("*.yaml"))
