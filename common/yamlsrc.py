@@ -18,6 +18,7 @@ from .errors import Diagnostic, Location, UserError
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
 MAX_NODES = 200_000  # after alias expansion; stops "billion laughs" files
+MAX_YAML_DEPTH = 200  # mappings and lists nested in one another
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _CORE_TAGS = {
@@ -110,11 +111,14 @@ class _Converter:
         )
         return False
 
-    def convert(self, node: yaml.Node) -> Any:
+    def convert(self, node: yaml.Node, depth: int = 0) -> Any:
         self.count += 1
         if self.count > MAX_NODES:
             if self.count == MAX_NODES + 1:
                 self.fail(node, "too-large", f"the file expands to more than {MAX_NODES} values")
+            return None
+        if depth > MAX_YAML_DEPTH:
+            self.fail(node, "too-deep", f"values are nested more than {MAX_YAML_DEPTH} deep here")
             return None
         if not self.check_tag(node):
             return None
@@ -134,21 +138,21 @@ class _Converter:
         self.active.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
-                return self._sequence(node)
-            return self._mapping(node)
+                return self._sequence(node, depth)
+            return self._mapping(node, depth)
         finally:
             self.active.discard(id(node))
 
-    def _sequence(self, node: yaml.SequenceNode) -> LList:
+    def _sequence(self, node: yaml.SequenceNode, depth: int) -> LList:
         out = LList()
         out.loc = self.loc(node)
         out.item_loc = []
         for item in node.value:
-            out.append(self.convert(item))
+            out.append(self.convert(item, depth + 1))
             out.item_loc.append(self.value_loc(item))
         return out
 
-    def _mapping(self, node: yaml.MappingNode) -> LMap:
+    def _mapping(self, node: yaml.MappingNode, depth: int) -> LMap:
         try:
             self.loader.flatten_mapping(node)  # applies `<<:` merge keys
         except yaml.YAMLError as exc:
@@ -161,7 +165,7 @@ class _Converter:
             if not isinstance(key_node, yaml.ScalarNode):
                 self.fail(key_node, "yaml-key", "mapping keys must be plain names")
                 continue
-            key = self.convert(key_node)
+            key = self.convert(key_node, depth + 1)
             if not isinstance(key, str | int | float | bool) or key is None:
                 self.fail(key_node, "yaml-key", "mapping keys must be plain names")
                 continue
@@ -175,7 +179,7 @@ class _Converter:
                     f"the first one is at line {first.line}, column {first.col}",
                 )
                 continue
-            out[key] = self.convert(value_node)
+            out[key] = self.convert(value_node, depth + 1)
             out.key_loc[key] = self.loc(key_node)
             out.val_loc[key] = self.value_loc(value_node)
         return out
@@ -246,6 +250,16 @@ def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
             ]
         except yaml.YAMLError as exc:
             return None, [Diagnostic(Location(display, 1, 1), "yaml-syntax", f"YAML error: {exc}")]
+        except RecursionError:
+            mark = loader.get_mark()
+            return None, [
+                Diagnostic(
+                    Location(display, mark.line + 1, mark.column + 1),
+                    "too-deep",
+                    f"values are nested too deep to read (more than about {MAX_YAML_DEPTH} levels)",
+                    "flatten the file",
+                )
+            ]
         if node is None:
             return None, []
         conv = _Converter(display, loader)

@@ -19,7 +19,7 @@ from ..hal.profiles import RobotProfile
 from .blackboard import BUILTIN_KEYS, KeyDecl
 from .load.declarations import Declarations
 from .load.files import FileReading
-from .load.nodes import Nodes
+from .load.nodes import MAX_DEPTH, MAX_NODES, Nodes, TreeTooDeep, TreeTooLarge
 from .load.specs import (  # noqa: F401  (the loader's public names)
     _FIELD_NAMES,
     BUNDLED_MISSIONS,
@@ -153,11 +153,24 @@ class _Loader(FileReading, Declarations, Nodes, Subtrees):
         self.include(data, top.get("include") or [], self.path)
         tree = None
         scope = _Scope(self.display)
-        if "tree" in data:
-            tree = self.node(data["tree"], loc_of(data, "tree", data.loc), scope)
-        for sub in list(self.subtrees.values()):
-            if not sub.used and sub.spec is not None:  # check unused subtrees too, with their defaults
-                self.expand(sub, {}, {}, loc_of(sub.raw, "tree", sub.raw.loc), scope)
+        try:
+            if "tree" in data:
+                tree = self.node(data["tree"], loc_of(data, "tree", data.loc), scope)
+            for sub in list(self.subtrees.values()):
+                if not sub.used and sub.spec is not None:  # check unused subtrees too, with their defaults
+                    self.expand(sub, {}, {}, loc_of(sub.raw, "tree", sub.raw.loc), scope)
+        except TreeTooLarge as big:
+            chain = " -> ".join(big.stack) or "the tree"
+            self.error(
+                big.where,
+                "too-many-nodes",
+                f"the mission grows past {MAX_NODES} nodes once its subtrees are expanded (here, inside {chain})",
+                "a subtree used many times by subtrees that are used many times multiplies: use it fewer times",
+            )
+            return None
+        except TreeTooDeep as deep:
+            self.error(deep.where, "too-deep", f"nodes are nested more than {MAX_DEPTH} deep here", "flatten the tree")
+            return None
         fallback = self.fallback(data, top.get("fallback"), scope)
         if tree is None or self.profile is None:
             return None

@@ -146,3 +146,31 @@ def test_a_foreign_binary_message_does_not_stop_the_trace_reader(tmp_path, patro
         writer.finish()
     data = read_trace(mixed)
     assert data.skipped == 1 and len(data.trees()) == len(original.trees()) >= 1
+
+
+def test_subtrees_that_multiply_are_refused_quickly_with_their_chain(tmp_path):
+    """Each subtree uses the next twice: 17 levels make 131,072 leaves (it took 33 s and 573 MB)."""
+    lines = ["mission: bomb", "subtrees:", "  s0:", "    tree:", "      wait: 0.1"]
+    for k in range(1, 17):
+        lines += [f"  s{k}:", "    tree:", "      sequence:", "        children:"]
+        lines += [f"          - subtree: s{k - 1}"] * 2
+    lines += ["tree:", "  subtree: s16"]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    done = cli("validate", str(path), timeout=20)
+    assert done.returncode == 1 and "[too-many-nodes]" in done.stdout and "s16 -> s15" in done.stdout
+
+
+def test_nesting_past_the_limit_is_a_located_error_not_a_recursion_error(tmp_path):
+    lines, indent = ["mission: deep", "tree:"], "  "
+    for _ in range(300):
+        lines += [indent + "inverter:", indent + "  child:"]
+        indent += "    "
+    path = tmp_path / "deep.yaml"
+    path.write_text("\n".join([*lines, indent + "wait: 1"]) + "\n")
+    done = cli("validate", str(path), timeout=20)
+    assert done.returncode == 1 and "[too-deep]" in done.stdout and "Traceback" not in done.stderr
+    lists = tmp_path / "lists.yaml"
+    lists.write_text("mission: lists\ntree:\n  wait: 1\ndescription: " + "[" * 600 + "]" * 600 + "\n")
+    nested = cli("validate", str(lists), timeout=20)
+    assert "[too-deep]" in nested.stdout and "Traceback" not in nested.stderr

@@ -19,11 +19,44 @@ from ..model import (
 from ..registry import Leaf
 from .specs import NodeSpec, _annotation, _complete, _llist, _lmap, _Scope
 
+MAX_NODES = 20_000  # nodes in a mission after its subtrees are expanded
+MAX_DEPTH = 150  # nodes nested in one another
+
+
+class TreeTooLarge(Exception):
+    """Expansion passed `MAX_NODES`; `stack` is the chain of subtrees it was inside."""
+
+    def __init__(self, where: Location, stack: tuple[str, ...]):
+        super().__init__(where)
+        self.where, self.stack = where, stack
+
+
+class TreeTooDeep(Exception):
+    """Nodes nested past `MAX_DEPTH`."""
+
+    def __init__(self, where: Location):
+        super().__init__(where)
+        self.where = where
+
 
 class Nodes:
     """Checks each node of a tree and turns it into a NodeSpec (leaves against the registry)."""
 
     def node(self, raw: Any, where: Location, scope: _Scope) -> NodeSpec | None:
+        """The node `raw` at `where`; counts it against `MAX_NODES` and its nesting against `MAX_DEPTH`."""
+        self.nodes_made = getattr(self, "nodes_made", 0) + 1
+        if self.nodes_made > MAX_NODES:
+            raise TreeTooLarge(where, scope.stack)
+        depth = getattr(self, "node_depth", 0)
+        if depth >= MAX_DEPTH:
+            raise TreeTooDeep(where)
+        self.node_depth = depth + 1
+        try:
+            return self._node(raw, where, scope)
+        finally:
+            self.node_depth = depth
+
+    def _node(self, raw: Any, where: Location, scope: _Scope) -> NodeSpec | None:
         if isinstance(raw, str) and raw in self.leaf_kinds:
             raw_value, kind, loc = None, raw, where
         elif isinstance(raw, LMap) and len(raw) == 1:
