@@ -8,6 +8,8 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+COMMAND_LINE = "<command line>"  # where a problem in the command's own arguments is reported
+
 
 @dataclass(frozen=True)
 class Location:

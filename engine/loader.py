@@ -13,7 +13,13 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from ..common.errors import Diagnostic, Location, UserError, did_you_mean
+from ..common.errors import (
+    COMMAND_LINE,
+    Diagnostic,
+    Location,
+    UserError,
+    did_you_mean,
+)
 from ..common.yamlsrc import LMap, loc_of, validation_diagnostics
 from ..hal.profiles import RobotProfile
 from .blackboard import BUILTIN_KEYS, KeyDecl
@@ -23,7 +29,6 @@ from .load.nodes import MAX_DEPTH, MAX_NODES, Nodes, TreeTooDeep, TreeTooLarge
 from .load.specs import (  # noqa: F401  (the loader's public names)
     _FIELD_NAMES,
     BUNDLED_MISSIONS,
-    COMMAND_LINE,
     LIBRARY_PREFIX,
     Fallback,
     Mission,

@@ -62,6 +62,7 @@ class CameraRenderer:
         if self.realism > 0:  # its own generator: the world's draws stay as they are without it
             self._realism_rng = np.random.default_rng((world.seed, 0x5EE))
             self.clutter = make_clutter(world.arena, self._realism_rng, self.realism)
+            self._stripe = np.asarray(STRIPE_RGB, np.float32)
             self._rgb_noise *= np.float32(1.0 + self.realism)  # grain: a real sensor is noisier
 
     def camera_origin(self) -> tuple[float, float, float, float]:
@@ -98,10 +99,9 @@ class CameraRenderer:
         wy = s * self.dx + c * self.dy
         if self.realism > 0:
             k = self.clutter
-            stripe = np.asarray(STRIPE_RGB, np.float32)
             height = np.float32(w.arena.wall_height)
             texture_pass(
-                rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, stripe
+                rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, self._stripe
             )
         self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
         if self.realism > 0:

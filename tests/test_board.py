@@ -258,29 +258,21 @@ def test_the_board_watchdog_stops_the_motors_when_the_laptop_goes_quiet(emulator
         port.close()
 
 
-def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulator, tmp_path, camera_video):
-    board = emulator("--seed", "1")
-    trace = tmp_path / "unplugged.mcap"
-    run = subprocess.Popen(
-        [
-            *CLI,
-            "run",
-            str(PRIMARY),
-            "--hal",
-            f"serial:{board.path}?reconnect_s=1",
-            "--camera",
-            f"opencv:{camera_video}",
-            "--duration",
-            "60",
-            "--trace",
-            str(trace),
-            "--json",
-            "-q",
-        ],
+def run_primary(port: str, camera_video: Path, *more: str) -> subprocess.Popen:
+    """`shelterbot run` of the primary mission on the board at `port`, its camera the test video."""
+    return subprocess.Popen(
+        [*CLI, "run", str(PRIMARY), "--hal", f"serial:{port}", "--camera", f"opencv:{camera_video}", *more],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulator, tmp_path, camera_video):
+    board = emulator("--seed", "1")
+    trace = tmp_path / "unplugged.mcap"
+    options = ("--duration", "60", "--trace", str(trace), "--json", "-q")
+    run = run_primary(f"{board.path}?reconnect_s=1", camera_video, *options)
     board.wait_for("pwm", timeout=60)
     time.sleep(2)
     board.proc.kill()  # the pty's master side goes away at once: the cable is out
@@ -297,25 +289,7 @@ def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulat
 def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emulator, tmp_path, camera_video):
     link = tmp_path / "robot-tty"
     board = emulator("--seed", "1", "--link", str(link))
-    run = subprocess.Popen(
-        [
-            *CLI,
-            "run",
-            str(PRIMARY),
-            "--hal",
-            f"serial:{link}?reconnect_s=5",
-            "--camera",
-            f"opencv:{camera_video}",
-            "--duration",
-            "12",
-            "--no-trace",
-            "--json",
-            "-q",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    run = run_primary(f"{link}?reconnect_s=5", camera_video, "--duration", "12", "--no-trace", "--json", "-q")
     board.wait_for("pwm", timeout=60)
     time.sleep(1)
     board.proc.send_signal(signal.SIGUSR1)  # unplugged for a second, then plugged back
@@ -331,25 +305,7 @@ def test_the_backend_reconnects_after_a_short_unplug_and_the_mission_goes_on(emu
 def test_ctrl_c_stops_every_actuator_on_the_board_and_closes_the_trace(emulator, tmp_path, camera_video):
     board = emulator("--seed", "1")
     trace = tmp_path / "interrupted.mcap"
-    run = subprocess.Popen(
-        [
-            *CLI,
-            "run",
-            str(PRIMARY),
-            "--hal",
-            f"serial:{board.path}",
-            "--camera",
-            f"opencv:{camera_video}",
-            "--duration",
-            "60",
-            "--trace",
-            str(trace),
-            "-q",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    run = run_primary(board.path, camera_video, "--duration", "60", "--trace", str(trace), "-q")
     board.wait_for("pwm", timeout=60)
     time.sleep(1.5)
     run.send_signal(signal.SIGINT)

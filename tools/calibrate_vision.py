@@ -17,6 +17,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..behaviours.skills.block_detection import hsv_image
 from ..common.errors import UserError
 from ..hal.profiles import RobotProfile, VisionSpec
 from .vision_truth import Found, Score, TruthObject, load_truth, read_frame, score_frame
@@ -113,13 +114,6 @@ def _mask_objects(masks: dict[str, np.ndarray], width: int, height: int) -> tupl
     return tuple(objects)
 
 
-def _hsv(rgb: np.ndarray, vision: VisionSpec) -> np.ndarray:
-    from ..behaviours.skills.block_detection import white_balanced
-
-    k = vision.blur_kernel | 1
-    return cv2.cvtColor(cv2.GaussianBlur(white_balanced(rgb), (k, k), 0), cv2.COLOR_RGB2HSV)
-
-
 def _labelled_pixels(sample: Sample, hsv: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Per colour, the HSV pixels of its blocks; and the background's (away from every block)."""
     height, width = hsv.shape[:2]
@@ -173,7 +167,7 @@ def fit_vision(
     block_px: dict[str, list[np.ndarray]] = {}
     background = []
     for sample in samples:
-        blocks, away = _labelled_pixels(sample, _hsv(sample.rgb, vision))
+        blocks, away = _labelled_pixels(sample, hsv_image(sample.rgb, vision))
         for colour, pixels in blocks.items():
             block_px.setdefault(colour, []).append(pixels)
         background.append(away)

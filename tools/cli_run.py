@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from ..common.errors import Diagnostic, Location, UserError
+from ..common.errors import COMMAND_LINE, Diagnostic, Location, UserError
 from .cli_support import (
     ForceOption,
     SetOption,
@@ -25,7 +25,6 @@ from .cli_support import (
     setup_logging,
 )
 
-COMMAND_LINE = "<command line>"
 RunOption = Annotated[bool, typer.Option("--json", help="print the result as one JSON object")]
 
 

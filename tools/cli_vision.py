@@ -11,6 +11,7 @@ import typer
 
 from ..common.errors import UserError
 from .cli_support import fail
+from .outputs import claim_folder, claim_output, write_atomically
 
 vision_app = typer.Typer(
     help="The block detector on image files: detections, annotated copies, scores.", no_args_is_help=True
@@ -47,16 +48,14 @@ def detect_image(path: Path, profile: Any, depth_path: Path | None = None) -> tu
     import cv2
 
     from ..behaviours.skills.block_detection import detect_blocks
-    from .vision_truth import read_frame
+    from .vision_truth import camera_frame
 
     camera = profile.camera
-    if not path.is_file():
-        raise UserError.single(str(path), "bad-image", "no such image file (a regular file is needed)")
-    original = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    original = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
     if original is None:
         raise UserError.single(str(path), "bad-image", "not an image OpenCV can read (PNG, JPEG, BMP, ...)")
     height, width = original.shape[:2]
-    rgb = read_frame(path, camera.width, camera.height)
+    rgb = camera_frame(original, camera.width, camera.height)
     depth = _read_depth(depth_path, camera.width, camera.height) if depth_path else None
     sx, sy = width / camera.width, height / camera.height
     blocks = []
@@ -104,16 +103,9 @@ def detect(
         if depth and len(depth) != len(images):
             raise UserError.single("--depth", "bad-depth", f"{len(depth)} depth images for {len(images)} images")
         if annotate is not None:
-            if annotate.exists() and not annotate.is_dir():
-                raise UserError.single(str(annotate), "bad-output", "--annotate needs a folder, not a file")
-            inputs = {p.resolve() for p in images}
+            claim_folder(annotate, "--annotate")
             for image in images:
-                target = _annotated_path(annotate, image)
-                if target.resolve() in inputs or (target.exists() and not force):
-                    raise UserError.single(
-                        str(target), "output-exists", "the annotated copy would replace a file", "give --force"
-                    )
-            annotate.mkdir(parents=True, exist_ok=True)
+                claim_output(_annotated_path(annotate, image), "--annotate", images, force)
         for k, image in enumerate(images):
             result, picture = detect_image(image, profile, depth[k] if depth else None)
             if annotate is not None:
@@ -123,10 +115,7 @@ def detect(
                     cv2.rectangle(picture, (x0, y0), (x1 - 1, y1 - 1), colour, 2)
                     label = f"{b['colour']} {b['distance_m']:.2f} m"
                     cv2.putText(picture, label, (x0, max(10, y0 - 3)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1)
-                target = _annotated_path(annotate, image)
-                partial = target.with_name(target.name + ".part.png")
-                cv2.imwrite(str(partial), picture)
-                partial.replace(target)
+                write_atomically(_annotated_path(annotate, image), lambda tmp, p=picture: cv2.imwrite(str(tmp), p))
             if as_json:
                 print(json.dumps(result))
             else:

@@ -7,9 +7,8 @@ import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from ..common.errors import UserError
+from ..common.errors import COMMAND_LINE, UserError
 
-COMMAND_LINE = "<command line>"
 OUR_MARK = b"shelterbot"  # every file the commands write says so near its start (header, comment, title)
 
 

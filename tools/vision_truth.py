@@ -154,7 +154,12 @@ def read_frame(path: Path, width: int, height: int) -> np.ndarray:
     """An image file as the camera path gives it: RGB, resized to the camera's size (INTER_AREA)."""
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
     if bgr is None:
-        raise UserError.single(str(path), "bad-image", "not an image OpenCV can read")
+        raise UserError.single(str(path), "bad-image", "not an image OpenCV can read (PNG, JPEG, BMP, ...)")
+    return camera_frame(bgr, width, height)
+
+
+def camera_frame(bgr: np.ndarray, width: int, height: int) -> np.ndarray:
+    """A BGR image as the camera path gives it: RGB at the camera's size (INTER_AREA)."""
     if bgr.shape[1] != width or bgr.shape[0] != height:
         bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA)
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)

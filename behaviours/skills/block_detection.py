@@ -72,6 +72,12 @@ def white_balanced(rgb: np.ndarray) -> np.ndarray:
 HUE_SLACK = 3  # OpenCV hue units (0-180): a fading region's hue drifts as its saturation falls
 
 
+def hsv_image(rgb: np.ndarray, vision: VisionSpec) -> np.ndarray:
+    """The frame as the thresholds see it: white-balanced, blurred (`vision.blur_kernel`), in HSV."""
+    k = vision.blur_kernel | 1
+    return cv2.cvtColor(cv2.GaussianBlur(white_balanced(rgb), (k, k), 0), cv2.COLOR_RGB2HSV)
+
+
 def colour_masks(rgb: np.ndarray, vision: VisionSpec) -> dict[str, np.ndarray]:
     """White balance, blur, then one binary image per colour from the HSV thresholds."""
     return _masks(rgb, vision)[0]
@@ -80,9 +86,7 @@ def colour_masks(rgb: np.ndarray, vision: VisionSpec) -> dict[str, np.ndarray]:
 def _masks(rgb: np.ndarray, vision: VisionSpec) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Per colour, the pixels within its thresholds, and the pixels of its hues (widened by
     `HUE_SLACK`) at half its floors of saturation and value (where a region of that hue fades out)."""
-    k = vision.blur_kernel | 1
-    smooth = cv2.GaussianBlur(white_balanced(rgb), (k, k), 0)
-    hsv = cv2.cvtColor(smooth, cv2.COLOR_RGB2HSV)
+    hsv = hsv_image(rgb, vision)
     strong, weak = {}, {}
     for colour, ranges in vision.colours.items():
         mask = np.zeros(hsv.shape[:2], np.uint8)

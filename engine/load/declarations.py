@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ...common.errors import Location, UserError
+from ...common.errors import COMMAND_LINE, Location, UserError
 from ...common.yamlsrc import LMap, key_loc_of, loc_of
 from ...hal.profiles import load_profile
 from ..blackboard import KeyDecl, type_accepts
@@ -16,7 +16,7 @@ from ..model import (
     ParamSpec,
     SubtreeSpec,
 )
-from .specs import COMMAND_LINE, _Subtree, check_param_value, parse_param_text
+from .specs import _Subtree, check_param_value, parse_param_text
 
 
 class Declarations:

@@ -39,9 +39,6 @@ _FIELD_NAMES = sorted(
 )
 
 
-COMMAND_LINE = "<command line>"
-
-
 LIBRARY_PREFIX = "shelterbot:"  # include: [shelterbot:shared/collect.yaml] pulls in the bundled shared subtrees
 
 
