@@ -15,20 +15,13 @@ from typing import Any
 
 import cv2
 import numpy as np
+from foxglove.channels import CompressedImageChannel
+from foxglove.messages import CompressedImage
 
 from ..common.messages import stamp
+from ..engine.trace_messages import CameraFrame as CameraFrameMessage
+from ..engine.trace_messages import CameraRead, Command, Value
 from .base import Hal
-
-COMPRESSED_IMAGE_SCHEMA = {
-    "title": "foxglove.CompressedImage",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-        "frame_id": {"type": "string"},
-        "data": {"type": "string", "contentEncoding": "base64"},
-        "format": {"type": "string"},
-    },
-}
 
 # device name -> the methods whose calls are commands (recorded with their arguments)
 _COMMANDS = {
@@ -52,36 +45,39 @@ def reading_to_json(reading: Any) -> dict[str, Any]:
     return out
 
 
-def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "camera") -> dict[str, Any]:
-    """A `foxglove.CompressedImage` message (JSON encoding: the data base64) of an RGB frame."""
-    import base64
-
+def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "camera") -> CompressedImage:
+    """A `foxglove.CompressedImage` message of an RGB frame, as JPEG."""
     ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         raise ValueError("the frame could not be encoded as JPEG")
-    return {"timestamp": stamp(t), "frame_id": frame_id, "format": "jpeg", "data": base64.b64encode(buf).decode()}
+    return CompressedImage(timestamp=stamp(t), frame_id=frame_id, format="jpeg", data=buf.tobytes())
 
 
 def decode_jpeg_image(message: dict[str, Any]) -> np.ndarray:
-    """The RGB frame of a `jpeg_image` message."""
+    """The RGB frame of a `foxglove.CompressedImage` message read back from a trace (data base64)."""
     import base64
 
     bgr = cv2.imdecode(np.frombuffer(base64.b64decode(message["data"]), np.uint8), cv2.IMREAD_COLOR)
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
-def lossless_frame(frame: Any) -> dict[str, Any]:
+def lossless_frame(frame: Any) -> CameraFrameMessage:
     """A camera frame exactly: RGB as PNG, depth as its float32 metres (little-endian), base64."""
     import base64
 
     ok, rgb = cv2.imencode(".png", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
     if not ok:
         raise ValueError("the frame could not be encoded as PNG")
-    out: dict[str, Any] = {"t": frame.t, "seq": frame.seq, "rgb_png": base64.b64encode(rgb).decode(), "depth_f32": None}
+    out = CameraFrameMessage(t=frame.t, seq=frame.seq, rgb_png=base64.b64encode(rgb).decode(), depth_f32=None)
     if frame.depth is not None:
         depth = np.ascontiguousarray(frame.depth, dtype="<f4")
-        out["depth_f32"] = base64.b64encode(depth.tobytes()).decode()
-        out["shape"] = list(depth.shape)
+        out = CameraFrameMessage(
+            t=frame.t,
+            seq=frame.seq,
+            rgb_png=out.rgb_png,
+            depth_f32=base64.b64encode(depth.tobytes()).decode(),
+            shape=list(depth.shape),
+        )
     return out
 
 
@@ -109,16 +105,14 @@ class HalRecorder:
         self._last_frame_t = -math.inf
         self._channels: dict[str, Any] = {}
         if profile is not None:  # the figures a viewer needs to draw the robot and its sonar rays
-            self._channel("/robot/profile", "shelterbot.RobotProfile").write(
-                hal.clock.now(), profile.model_dump(mode="json")
-            )
+            self._channel("/robot/profile", type(profile)).write(hal.clock.now(), profile.model_dump(mode="json"))
         for name, device in hal.devices.items():
             self._wrap(name, device)
 
-    def _channel(self, topic: str, schema: str, body: dict | None = None) -> Any:
+    def _channel(self, topic: str, model: type) -> Any:
         ch = self._channels.get(topic)
         if ch is None:
-            ch = self._channels[topic] = self.trace.channel(topic, schema, body)
+            ch = self._channels[topic] = self.trace.channel(topic, model)
         return ch
 
     def _wrap(self, name: str, device: Any) -> None:
@@ -140,8 +134,8 @@ class HalRecorder:
 
             @functools.wraps(original)
             def recorded_command(*args: Any, _orig=original, _method=method, _name=name, **kwargs: Any) -> Any:
-                self._channel(f"/hal/{_name}/command", "shelterbot.Command").write(
-                    self.hal.clock.now(), {"command": _method, "args": list(args), **kwargs}
+                self._channel(f"/hal/{_name}/command", Command).write(
+                    self.hal.clock.now(), Command(command=_method, args=list(args), **kwargs)
                 )
                 return _orig(*args, **kwargs)
 
@@ -149,22 +143,22 @@ class HalRecorder:
 
     def _record_reading(self, name: str, reading: Any) -> None:
         if dataclasses.is_dataclass(reading):
-            message = reading_to_json(reading)
+            message, model = reading_to_json(reading), type(reading)
             t = message.get("t", self.hal.clock.now())
         else:
-            t, message = self.hal.clock.now(), {"value": reading}
-        self._channel(f"/hal/{name}", f"shelterbot.{type(reading).__name__}").write(t, message)
+            t, message, model = self.hal.clock.now(), Value(value=reading), Value
+        self._channel(f"/hal/{name}", model).write(t, message)
 
     def _record_frame(self, frame: Any) -> None:
         t = self.hal.clock.now() if frame is None else frame.t
-        self._channel("/hal/camera", "shelterbot.CameraRead").write(
-            t, {"t": t, "dropped": frame is None, "seq": None if frame is None else frame.seq}
+        self._channel("/hal/camera", CameraRead).write(
+            t, CameraRead(t=t, dropped=frame is None, seq=None if frame is None else frame.seq)
         )
         if frame is not None and self.every_frame:
-            self._channel("/camera/frames", "shelterbot.CameraFrame").write(t, lossless_frame(frame))
+            self._channel("/camera/frames", CameraFrameMessage).write(t, lossless_frame(frame))
         if frame is None or t - self._last_frame_t < self.camera_period_s:
             return
         self._last_frame_t = t
-        self._channel("/camera/image", "foxglove.CompressedImage", COMPRESSED_IMAGE_SCHEMA).write(
-            t, jpeg_image(t, frame.rgb)
-        )
+        if "/camera/image" not in self._channels:
+            self._channels["/camera/image"] = self.trace.foxglove_channel("/camera/image", CompressedImageChannel)
+        self._channels["/camera/image"].write(t, jpeg_image(t, frame.rgb))

@@ -12,58 +12,68 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from foxglove.channels import PoseInFrameChannel, SceneUpdateChannel
+from foxglove.messages import (
+    Color,
+    CubePrimitive,
+    Duration,
+    KeyValuePair,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Point3,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
+    Vector3,
+)
+
 from ..common.messages import foxglove_pose, pose_in_frame, stamp
 from ..maps.model import BLOCK_SIZE_M
 from .camera import COLOURS_RGB
 from .world import SimWorld
 
-LINE_LIST = 2  # foxglove.LinePrimitive type
 _WALL_COLOURS = {"walls/prior": (0.15, 0.15, 0.18, 1.0), "walls/hidden": (0.85, 0.35, 0.1, 1.0)}
 _MOVED_M = 0.005
 
 
-def _colour(rgba: tuple[float, float, float, float]) -> dict[str, float]:
-    return dict(zip("rgba", rgba, strict=True))
+def _colour(rgba: tuple[float, float, float, float]) -> Color:
+    return Color(**dict(zip("rgba", rgba, strict=True)))
 
 
-def _entity(t: float, entity_id: str, **primitives: Any) -> dict[str, Any]:
-    body: dict[str, Any] = {
-        "timestamp": stamp(t),
-        "frame_id": "map",
-        "id": entity_id,
-        "lifetime": {"sec": 0, "nsec": 0},
-        "frame_locked": False,
-        "metadata": [],
-    }
-    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
-        body[kind] = primitives.get(kind, [])
-    return body
+def _entity(t: float, entity_id: str, metadata: list[KeyValuePair] | None = None, **primitives: Any) -> SceneEntity:
+    return SceneEntity(
+        timestamp=stamp(t),
+        frame_id="map",
+        id=entity_id,
+        lifetime=Duration(sec=0, nsec=0),
+        frame_locked=False,
+        metadata=metadata or [],
+        **primitives,
+    )
 
 
-def _wall_lines(rings: list[list[tuple[float, float]]], rgba: tuple[float, float, float, float]) -> dict[str, Any]:
+def _wall_lines(rings: list[list[tuple[float, float]]], rgba: tuple[float, float, float, float]) -> LinePrimitive:
     points = []
     for ring in rings:
         for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
-            points += [{"x": a[0], "y": a[1], "z": 0.0}, {"x": b[0], "y": b[1], "z": 0.0}]
-    return {
-        "type": LINE_LIST,
-        "pose": foxglove_pose(0.0, 0.0),
-        "thickness": 0.02,
-        "scale_invariant": False,
-        "points": points,
-        "color": _colour(rgba),
-        "colors": [],
-        "indices": [],
-    }
+            points += [Point3(x=a[0], y=a[1], z=0.0), Point3(x=b[0], y=b[1], z=0.0)]
+    return LinePrimitive(
+        type=LinePrimitiveLineType.LineList,
+        pose=foxglove_pose(0.0, 0.0),
+        thickness=0.02,
+        scale_invariant=False,
+        points=points,
+        color=_colour(rgba),
+    )
 
 
-def _cube(x: float, y: float, theta: float, height: float, colour: str, alpha: float = 1.0) -> dict[str, Any]:
+def _cube(x: float, y: float, theta: float, height: float, colour: str, alpha: float = 1.0) -> CubePrimitive:
     r, g, b = (c / 255 for c in COLOURS_RGB.get(colour, (128, 128, 128)))
-    return {
-        "pose": foxglove_pose(x, y, height / 2, theta),
-        "size": {"x": BLOCK_SIZE_M, "y": BLOCK_SIZE_M, "z": height},
-        "color": _colour((r, g, b, alpha)),
-    }
+    return CubePrimitive(
+        pose=foxglove_pose(x, y, height / 2, theta),
+        size=Vector3(x=BLOCK_SIZE_M, y=BLOCK_SIZE_M, z=height),
+        color=_colour((r, g, b, alpha)),
+    )
 
 
 class WorldRecorder:
@@ -71,8 +81,8 @@ class WorldRecorder:
 
     def __init__(self, world: SimWorld, trace: Any):
         self.world = world
-        self.scene = trace.channel("/sim/scene", "foxglove.SceneUpdate")
-        self.pose = trace.channel("/sim/pose", "foxglove.PoseInFrame")
+        self.scene = trace.foxglove_channel("/sim/scene", SceneUpdateChannel)
+        self.pose = trace.foxglove_channel("/sim/pose", PoseInFrameChannel)
         self._last_blocks: list[tuple] | None = None
         self._arena(0.0)
 
@@ -83,19 +93,19 @@ class WorldRecorder:
         prior = border + arena.walls(include_hidden=False)
         hidden = [list(map(tuple, poly)) for poly in arena.hidden_walls] if arena.hidden_walls else []
         sites = [
-            {
-                "pose": foxglove_pose(s.x, s.y),
-                "size": {"x": 0.6, "y": 0.6, "z": 0.001},
-                "color": _colour((0.2, 0.7, 0.3, 0.35)),
-            }
+            CubePrimitive(
+                pose=foxglove_pose(s.x, s.y),
+                size=Vector3(x=0.6, y=0.6, z=0.001),
+                color=_colour((0.2, 0.7, 0.3, 0.35)),
+            )
             for s in arena.sites
         ]
         fiducials = [
-            {
-                "pose": foxglove_pose(f.x, f.y, 0.3),
-                "size": {"x": 2 * f.top_radius, "y": 2 * f.top_radius, "z": 2 * f.top_radius},
-                "color": _colour((*(c / 255 for c in COLOURS_RGB.get(f.top_colour, (128, 128, 128))), 1.0)),
-            }
+            SpherePrimitive(
+                pose=foxglove_pose(f.x, f.y, 0.3),
+                size=Vector3(x=2 * f.top_radius, y=2 * f.top_radius, z=2 * f.top_radius),
+                color=_colour((*(c / 255 for c in COLOURS_RGB.get(f.top_colour, (128, 128, 128))), 1.0)),
+            )
             for f in arena.fiducials
         ]
         entities = [
@@ -104,7 +114,7 @@ class WorldRecorder:
             _entity(t, "sites", cubes=sites),
             _entity(t, "fiducials", spheres=fiducials),
         ]
-        self.scene.write(t, {"deletions": [], "entities": entities})
+        self.scene.write(t, SceneUpdate(deletions=[], entities=entities))
 
     def _blocks_now(self) -> list[tuple]:
         out = []
@@ -141,7 +151,6 @@ class WorldRecorder:
                 names = colours.split(",")
                 height = BLOCK_SIZE_M * (len(names) if kind == "stack" else 1)
                 cubes.append(_cube(bx, by, angle, height, names[0], 1.0 if kind == "stack" else 0.4))
-        metadata = [{"key": f"{i}", "value": f"{k}:{c}"} for i, (k, c, *_rest) in enumerate(now)]
-        entity = _entity(t, "blocks", cubes=cubes)
-        entity["metadata"] = metadata
-        self.scene.write(t, {"deletions": [], "entities": [entity]})
+        metadata = [KeyValuePair(key=f"{i}", value=f"{k}:{c}") for i, (k, c, *_rest) in enumerate(now)]
+        entity = _entity(t, "blocks", metadata=metadata, cubes=cubes)
+        self.scene.write(t, SceneUpdate(deletions=[], entities=[entity]))

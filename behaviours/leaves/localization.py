@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from typing import Literal
 
+from foxglove.channels import PoseInFrameChannel
+
 from ...common.messages import pose_in_frame
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
+from ...engine.trace_messages import Particles
 from ..skills.localization import LocalizationParams, ParticleFilter
 from ..skills.sensing import observation_beams, wheel_travel
 from .access import robot_map, robot_profile
@@ -96,12 +99,12 @@ class Localize(Leaf):
         if trace is None:
             return
         if self._pose_channel is None:
-            self._pose_channel = trace.channel("/localization/pose", "foxglove.PoseInFrame")
-            self._particles_channel = trace.channel("/localization/particles", "shelterbot.Particles")
+            self._pose_channel = trace.foxglove_channel("/localization/pose", PoseInFrameChannel)
+            self._particles_channel = trace.channel("/localization/particles", Particles)
         self._pose_channel.write(t, pose_in_frame(t, float(pose[0]), float(pose[1]), float(pose[2])))
         tick = self.read("tick") or 0
         if tick % 5 == 0:
-            self._particles_channel.write(t, {"particles": pf.thinned(100)})
+            self._particles_channel.write(t, Particles(particles=pf.thinned(100)))
 
 
 class ResetArgs(LeafArgs):

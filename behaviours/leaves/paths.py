@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
+from ...engine.trace_messages import Path as PathMessage
 from ..skills.control import FollowerParams, PathFollower, Pid
 from ..skills.planning import (
     PlannerConfig,
@@ -48,15 +49,15 @@ class PlanPath(Leaf):
             result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
         trace = self.ctx.trace
         if trace is not None:
-            trace.channel("/planning/path", "shelterbot.Path").write(
+            trace.channel("/planning/path", PathMessage).write(
                 self.ctx.clock.now(),
-                {
-                    "planner": result.planner,
-                    "ok": result.ok,
-                    "reason": result.reason,
-                    "seconds": result.seconds,
-                    "path": [[round(v, 3) for v in p] for p in result.path or []],
-                },
+                PathMessage(
+                    planner=result.planner,
+                    ok=result.ok,
+                    reason=result.reason,
+                    seconds=result.seconds,
+                    path=[[round(v, 3) for v in p] for p in result.path or []],
+                ),
             )
         if not result.ok:
             self.write("plan_failures", self.read("plan_failures") + 1)
