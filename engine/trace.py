@@ -57,7 +57,7 @@ class TraceChannel:
         for target in self.targets:
             target.log(data, log_time=stamp)
         if self.trace.live is not None:
-            self.trace.live.remember(self.topic, data, stamp)
+            self.trace.live.remember(self.topic, self.targets[-1], data, stamp)
 
 
 class FoxgloveChannel(TraceChannel):
@@ -70,7 +70,7 @@ class FoxgloveChannel(TraceChannel):
         for target in self.targets:
             target.log(message, log_time=stamp)
         if self.trace.live is not None:
-            self.trace.live.remember(self.topic, message, stamp)
+            self.trace.live.remember(self.topic, self.targets[-1], message, stamp)
 
 
 class Trace:
@@ -98,9 +98,8 @@ class Trace:
             if metadata:
                 self._writer.write_metadata("run", {k: str(v) for k, v in metadata.items()})
             self._contexts.append(context)
-        if live is not None:
+        if live is not None:  # last: a channel's live side is the last of its targets
             self._contexts.append(live.context)
-            live.attach(self)
         self._channels: dict[str, TraceChannel] = {}
         self.snapshot_every = snapshot_every
         self.flush_every_s = flush_every_s
@@ -203,9 +202,5 @@ class Trace:
         if self.closed:
             return
         self.closed = True
-        try:
-            if self._writer is not None:
-                self._writer.close()
-        finally:
-            if self.live is not None:
-                self.live.detach(self)
+        if self._writer is not None:
+            self._writer.close()

@@ -107,7 +107,7 @@ def _time(value: Any) -> dict[str, int]:
     return {"sec": int(value.seconds), "nsec": int(value.nanos)}
 
 
-class _ProtobufDecoder:
+class ProtobufDecoder:
     """Decodes protobuf messages by the FileDescriptorSet their MCAP schema carries."""
 
     def __init__(self) -> None:
@@ -137,7 +137,7 @@ def read_trace(path: str | Path) -> TraceData:
     data = TraceData(path)
     channels: dict[int, tuple[str, str, int]] = {}  # id -> topic, message encoding, schema id
     schemas: dict[int, str] = {}
-    protobuf = _ProtobufDecoder()
+    protobuf = ProtobufDecoder()
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f).records:

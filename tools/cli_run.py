@@ -58,6 +58,10 @@ def run(
     rate: Annotated[float, typer.Option(help="tick rate in Hz")] = 10.0,
     trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
     no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
+    live: Annotated[
+        str | None,
+        typer.Option(help="serve the run live to Foxglove or `trace view --live` on [HOST:]PORT (host 127.0.0.1)"),
+    ] = None,
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
@@ -85,6 +89,7 @@ def run(
             camera,
             record_frames,
             force,
+            live,
         )
     )
 
@@ -97,6 +102,10 @@ def sim(
     faults: Annotated[str | None, typer.Option(help="faults, e.g. sonar_dropout=0.2,kidnap_at_s=120")] = None,
     trace: Annotated[Path | None, typer.Option(help="trace file (default: runs/MISSION-TIME.mcap)")] = None,
     no_trace: Annotated[bool, typer.Option("--no-trace", help="write no trace")] = False,
+    live: Annotated[
+        str | None,
+        typer.Option(help="serve the run live to Foxglove or `trace view --live` on [HOST:]PORT (host 127.0.0.1)"),
+    ] = None,
     realtime: Annotated[bool, typer.Option(help="pace the simulation to the wall clock")] = False,
     record_frames: Annotated[
         bool, typer.Option("--record-frames", help="record every camera frame losslessly (for an exact replay)")
@@ -127,6 +136,7 @@ def sim(
             None,
             record_frames,
             force,
+            live,
         )
     )
 
@@ -151,6 +161,7 @@ class RunOptions:
     camera: str | None = None
     record_frames: bool = False
     force: bool = False
+    live: str | None = None
 
 
 def check_numbers(o: RunOptions) -> None:
@@ -164,11 +175,16 @@ def check_numbers(o: RunOptions) -> None:
         problems.append(f"--seed {o.seed}: a seed is from 0 to 2^63 - 1")
     if problems:
         raise UserError([Diagnostic(Location(COMMAND_LINE, 1, 1), "bad-option", p) for p in problems])
+    if o.live is not None:
+        from ..engine.live import parse_address
+
+        parse_address(o.live)
 
 
 def execute(o: RunOptions) -> None:
     """Load, connect, play one round, print its summary, and exit with the run's code."""
     from ..engine.device_check import check_devices
+    from ..engine.live import LiveServer, parse_address
     from ..engine.loader import load_mission, parse_overrides
     from ..hal.freshness import HalFault
     from .outputs import claim_output
@@ -206,7 +222,11 @@ def execute(o: RunOptions) -> None:
         raise typer.Exit(FAULT_EXIT) from None
     if not o.quiet:
         setup_logging(False)
+    live = None
     try:
+        if o.live is not None:
+            live = LiveServer(parse_address(o.live))
+            err.print(f"live: {live.address.url()} (Foxglove, or `shelterbot trace view --live`)", highlight=False)
         summary, result = play_round(
             loaded,
             backend,
@@ -218,9 +238,14 @@ def execute(o: RunOptions) -> None:
             o.hal,
             prior_map=prior,
             record_frames=o.record_frames,
+            live=live,
         )
+    except UserError as exc:
+        raise fail(exc) from None
     finally:
         backend.close()  # the serial backend sends STOP and closes the port
+        if live is not None:
+            live.close()
     succeeded = bool(summary["success"])
     if o.as_json:
         print(json.dumps(summary))

@@ -47,10 +47,12 @@ def play_round(
     handle_signals: bool = True,
     prior_map: Any = None,
     record_frames: bool = False,
+    live: Any = None,
 ) -> tuple[dict[str, Any], Any]:
     """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result).
 
-    The prior map is the simulated arena's when there is one, else `prior_map` (the real robot's)."""
+    The prior map is the simulated arena's when there is one, else `prior_map` (the real robot's).
+    With `live` (a LiveServer) the trace's channels are also served while the round runs."""
     from ..engine.runner import Engine
     from ..engine.trace import Trace
     from ..hal.recording import HalRecorder
@@ -59,8 +61,8 @@ def play_round(
     recorder = None
     world = backend.world
     truth = None
-    if trace_path is not None:
-        recorder = Trace(trace_path, metadata=run_metadata(loaded, seed, hal_name, map_label, rate_hz))
+    if trace_path is not None or live is not None:
+        recorder = Trace(trace_path, metadata=run_metadata(loaded, seed, hal_name, map_label, rate_hz), live=live)
         HalRecorder(backend, recorder, profile=loaded.robot, every_frame=record_frames)
         if world is not None:
             truth = WorldRecorder(world, recorder)

@@ -1,0 +1,87 @@
+"""`sim --live`: a WebSocket client (the Foxglove protocol) watches a round while it runs."""
+
+import json
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import jsonschema
+import pytest
+
+from shelterbot.tools.live_client import receive
+
+
+def _start_live(*extra: str) -> tuple[subprocess.Popen, str]:
+    cmd = [sys.executable, "-m", "shelterbot.tools.cli", "sim", "--no-trace", "-q", "--live", "0", *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    line = ""
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        found = re.search(r"ws://127\.0\.0\.1:\d+", line)
+        if found:
+            return proc, found.group(0)
+        if not line and proc.poll() is not None:
+            break
+    proc.kill()
+    pytest.fail(f"the live address was never printed: {line!r}")
+
+
+@pytest.fixture(scope="module")
+def live_round():
+    proc, url = _start_live("--duration", "600", "--seed", "3")
+    topics = {"/shelterbot/status", "/shelterbot/tree", "/localization/pose", "/log"}
+    try:
+        messages = receive(url, topics, until=lambda got: sum(m.topic == "/localization/pose" for m in got) >= 30)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    return messages, proc.returncode, out + err
+
+
+def test_a_client_receives_the_status_and_the_pose_while_the_round_runs(live_round):
+    messages, _code, _output = live_round
+    status = [m for m in messages if m.topic == "/shelterbot/status"]
+    poses = [m for m in messages if m.topic == "/localization/pose"]
+    trees = [m for m in messages if m.topic == "/shelterbot/tree"]
+    assert status and len(poses) >= 30 and trees  # the tree was sent to the late subscriber
+    for m in status + trees:
+        jsonschema.validate(m.message, json.loads(m.channel["schema"]))
+    assert status[0].message["full"]  # a late subscriber starts from every node's status
+    assert len(status[0].message["status"]) == len(trees[0].message["nodes"])
+    for m in poses:  # decoded by the protobuf schema the server advertised
+        assert m.channel["schemaName"] == "foxglove.PoseInFrame" and m.message["frame_id"] == "map"
+    times = [m.log_time_s for m in poses]
+    assert times == sorted(times) and times[-1] > times[0]  # the simulated clock advances
+
+
+def test_a_signal_ends_a_live_round_as_it_ends_any_round(live_round):
+    _messages, code, output = live_round
+    assert code == 130 and "Traceback" not in output
+
+
+def test_a_live_address_that_is_not_one_is_refused(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "shelterbot.tools.cli", "sim", "--no-trace", "--live", "host:port"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2 and "--live 'host:port'" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_port_in_use_is_one_clear_error():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        done = subprocess.run(
+            [sys.executable, "-m", "shelterbot.tools.cli", "sim", "--no-trace", "--live", str(port)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert done.returncode == 2 and "cannot serve there" in done.stderr and "Traceback" not in done.stderr

@@ -1,0 +1,94 @@
+"""Traces written through foxglove-sdk: every channel carries a full schema, every message is one
+its schema describes, and traces written before the change still read as they did."""
+
+import base64
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+from google.protobuf import descriptor_pb2
+from mcap.reader import make_reader
+from typer.testing import CliRunner
+
+from shelterbot.engine.trace import read_trace
+from shelterbot.tools.cli import app
+
+ROOT = Path(__file__).parent.parent
+OLD_TRACE = Path(__file__).parent / "traces" / "written_before_foxglove_sdk.mcap"  # seed 1, 12 s, old writer
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def trace(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("schemas") / "run.mcap"
+    args = ["sim", "--duration", "12", "--seed", "1", "--trace", str(path), "--quiet"]
+    result = runner.invoke(app, args)
+    assert result.exit_code in (0, 1), result.output
+    return path
+
+
+def _raw(path: Path):
+    with open(path, "rb") as f:
+        yield from make_reader(f).iter_messages()
+
+
+def test_every_channel_has_a_schema_with_its_fields(trace):
+    seen = {}
+    for schema, channel, _message in _raw(trace):
+        seen[channel.topic] = (schema, channel)
+    assert {"/shelterbot/status", "/shelterbot/tree", "/localization/pose", "/sim/scene", "/camera/image"} <= set(seen)
+    for topic, (schema, channel) in seen.items():
+        if channel.message_encoding == "json":
+            body = json.loads(schema.data)
+            assert schema.encoding == "jsonschema" and body["title"] == schema.name, topic
+            assert body.get("properties"), f"{topic}: {schema.name} lists no fields"
+        else:
+            assert (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf"), topic
+            files = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
+            names = {f"{f.package}.{m.name}": m for f in files for m in f.message_type}
+            assert schema.name.startswith("foxglove.") and names[schema.name].field, topic
+
+
+def test_a_sample_of_every_channel_validates_against_its_schema(trace):
+    checked: dict[str, int] = {}
+    for schema, channel, message in _raw(trace):
+        if channel.message_encoding != "json" or checked.get(channel.topic, 0) >= 20:
+            continue
+        jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+        checked[channel.topic] = checked.get(channel.topic, 0) + 1
+    assert {"/shelterbot/status", "/shelterbot/blackboard", "/hal/sonars", "/robot/profile"} <= set(checked)
+    data = read_trace(trace)
+    pose = data.topic("/localization/pose")[0][1]
+    assert pose["frame_id"] == "map" and set(pose["pose"]) == {"position", "orientation"}
+    log = data.topic("/log")
+    assert all(1 <= m["level"] <= 5 and m["message"] for _, m in log)
+    image = data.topic("/camera/image")[0][1]
+    assert image["format"] == "jpeg" and base64.b64decode(image["data"])[:2] == b"\xff\xd8"
+
+
+def test_an_old_trace_reads_as_a_new_one(trace):
+    old, new = read_trace(OLD_TRACE), read_trace(trace)
+    assert old.complete and new.complete
+    assert old.encodings["/sim/pose"] == "json" and new.encodings["/sim/pose"] == "protobuf"
+    for topic in ("/sim/pose", "/localization/pose", "/sim/scene", "/camera/image", "/shelterbot/status"):
+        assert old.topic(topic) and new.topic(topic), topic
+        assert _shape(old.topic(topic)[0][1]) == _shape(new.topic(topic)[0][1]), topic
+    # the same seed and length: the rounds agree tick for tick, whichever writer wrote them
+    result = runner.invoke(app, ["trace", "diff", str(OLD_TRACE), str(trace)])
+    assert result.exit_code == 0 and "agree at every tick" in result.output, result.output
+
+
+@pytest.mark.parametrize("command", [["trace", "stats"], ["trace", "view", "-o", "{tmp}/page.html"]])
+def test_the_trace_tools_read_an_old_trace(tmp_path, command):
+    args = [part.replace("{tmp}", str(tmp_path)) for part in command]
+    result = runner.invoke(app, [*args[:2], str(OLD_TRACE), *args[2:]])
+    assert result.exit_code == 0, result.output
+
+
+def _shape(value):
+    if isinstance(value, dict):
+        return {k: _shape(v) for k, v in value.items() if k not in ("status", "ticked")}
+    if isinstance(value, list):
+        return [_shape(value[0])] if value else []
+    return type(value).__name__
