@@ -118,6 +118,7 @@ class Engine:
         if self.trace is not None:
             self.trace.tree(t, mission.name, self.built)
             self.trace.event(t, tick, "start", mission=mission.name, file=mission.display)
+            self.trace.log(t, "info", f"mission {mission.name} started ({mission.display})", "engine")
 
     def run(self) -> RunResult:
         clock = self.hal.clock

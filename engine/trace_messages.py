@@ -109,13 +109,32 @@ class CameraFrame(TraceMessage):
     shape: list[int] | None = None
 
 
+class LocalizationError(TraceMessage):
+    """The simulator's truth against the robot's estimate: how far off the estimate is."""
+
+    error_m: float = Field(description="distance from the estimated position to the true one")
+    heading_error_rad: float = Field(description="the estimated heading minus the true one, in -pi..pi")
+
+
 class Value(TraceMessage):
     """A reading that is not a dataclass, as it came."""
 
     value: Any
 
 
-for _model in (TickStatus, Tree, Blackboard, Event, Path, Particles, Command, CameraRead, CameraFrame, Value):
+for _model in (
+    TickStatus,
+    Tree,
+    Blackboard,
+    Event,
+    Path,
+    Particles,
+    Command,
+    CameraRead,
+    CameraFrame,
+    LocalizationError,
+    Value,
+):
     _model.SCHEMA = f"shelterbot.{_model.__name__}"
 
 

@@ -3,7 +3,8 @@
 `/sim/scene` (`foxglove.SceneUpdate`) carries the arena once, as entities `walls/prior`,
 `walls/hidden`, `sites` and `fiducials`, then the entity `blocks` (loose blocks, standing and fallen
 stacks) again whenever one moved; `/sim/pose` (`foxglove.PoseInFrame`) the robot's true pose every
-tick. The viewer draws these beside what the robot believed; Foxglove's 3D panel shows them as is.
+tick, and `/sim/localization_error` how far the estimate is from it. The viewer draws these beside
+what the robot believed; Foxglove's 3D panel shows them as is.
 Skills never read them: they are the simulator's, for people and for scoring.
 """
 
@@ -28,12 +29,14 @@ from foxglove.messages import (
 )
 
 from ..common.messages import foxglove_pose, pose_in_frame, stamp
+from ..engine.trace_messages import LocalizationError
 from ..maps.model import BLOCK_SIZE_M
 from .camera import COLOURS_RGB
 from .world import SimWorld
 
 _WALL_COLOURS = {"walls/prior": (0.15, 0.15, 0.18, 1.0), "walls/hidden": (0.85, 0.35, 0.1, 1.0)}
 _MOVED_M = 0.005
+TOPIC_LOCALIZATION_ERROR = "/sim/localization_error"
 
 
 def _colour(rgba: tuple[float, float, float, float]) -> Color:
@@ -83,6 +86,7 @@ class WorldRecorder:
         self.world = world
         self.scene = trace.foxglove_channel("/sim/scene", SceneUpdateChannel)
         self.pose = trace.foxglove_channel("/sim/pose", PoseInFrameChannel)
+        self.error = trace.channel(TOPIC_LOCALIZATION_ERROR, LocalizationError)
         self._last_blocks: list[tuple] | None = None
         self._arena(0.0)
 
@@ -135,6 +139,12 @@ class WorldRecorder:
             if a[0] != b[0] or a[1] != b[1] or math.hypot(a[2] - b[2], a[3] - b[3]) > _MOVED_M:
                 return True
         return False
+
+    def estimate(self, t: float, pose: tuple[float, float, float]) -> None:
+        """Record how far the robot's estimated pose is from the truth (for a live plot)."""
+        x, y, theta = self.world.pose
+        heading = math.remainder(float(pose[2]) - theta, math.tau)
+        self.error.write(t, LocalizationError(error_m=math.hypot(pose[0] - x, pose[1] - y), heading_error_rad=heading))
 
     def tick(self, t: float) -> None:
         x, y, theta = self.world.pose

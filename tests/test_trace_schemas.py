@@ -92,3 +92,30 @@ def _shape(value):
     if isinstance(value, list):
         return [_shape(value[0])] if value else []
     return type(value).__name__
+
+
+def test_the_shipped_foxglove_layout_shows_channels_a_round_writes(trace):
+    from shelterbot.tools.foxglove_layout import layout_json
+
+    shipped = (ROOT / "docs" / "foxglove-layout.json").read_text()
+    assert shipped == layout_json(), "docs/foxglove-layout.json is stale: run `shelterbot trace layout -o` it"
+    named = set()
+
+    def walk(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key in ("imageTopic", "topicToRender"):
+                    named.add(value)
+                elif key == "topics":
+                    named.update(value)
+                elif key == "value" and isinstance(value, str) and value.startswith("/"):
+                    named.add(value.split(".")[0])
+                walk(value)
+        elif isinstance(node, list):
+            for item in node:
+                walk(item)
+
+    walk(json.loads(shipped))
+    written = set(read_trace(trace).messages)
+    assert {"/sim/scene", "/camera/image", "/sim/localization_error", "/log"} <= named
+    assert named <= written, f"the layout names channels a round does not write: {named - written}"

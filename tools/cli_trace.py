@@ -231,3 +231,22 @@ def trace_export(
     _claim(output, "-o", [file], force)
     frames = export_animation(_read(file), output, fps=fps, speed=speed, width=width)
     out.print(f"wrote {output} ({frames} frames, {output.stat().st_size / 1e6:.1f} MB)", highlight=False)
+
+
+@trace_app.command("layout")
+def trace_layout(
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="the layout file (default: print it)")] = None,
+    force: ForceOption = False,
+) -> None:
+    """The Foxglove layout for shelterbot's channels (map, camera, localization error, log): in
+    Foxglove, Layouts -> Import from file. The same file ships as docs/foxglove-layout.json."""
+    from .foxglove_layout import layout_json
+    from .outputs import write_atomically
+
+    text = layout_json()
+    if output is None:
+        print(text, end="")
+        return
+    _claim(output, "-o", [], force)
+    write_atomically(output, lambda tmp: tmp.write_text(text))
+    out.print(f"wrote {output}", highlight=False)

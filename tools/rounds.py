@@ -75,6 +75,8 @@ def play_round(
         if world is not None and pose is not None:
             x, y, _ = world.pose
             errors.append((pose[0] - x) ** 2 + (pose[1] - y) ** 2)
+            if truth is not None:
+                truth.estimate(world.time, pose)
 
     engine = Engine(
         loaded,
