@@ -3,7 +3,9 @@ Foxglove, Lichtblick or the trace viewer's live mode watch it while it runs.
 
 Messages carry the run's clock (the simulated one in `sim`), which the server also broadcasts. A
 client that subscribes late is sent what it needs to draw the present at once: the tree, the robot
-profile, the arena, every node's current status and the whole blackboard.
+profile, the arena, every node's current status, the whole blackboard, the run's events and the
+newest log lines. (The SDK logs these to every subscriber of the channel, so a client already
+subscribed may get them twice.)
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ import foxglove
 from foxglove.websocket import Capability, ChannelView, Client, ServerListener
 
 from ..common.errors import UserError
-from .trace_read import TOPIC_BLACKBOARD, TOPIC_STATUS, TOPIC_TREE
+from .trace_read import TOPIC_BLACKBOARD, TOPIC_EVENTS, TOPIC_LOG, TOPIC_STATUS, TOPIC_TREE
 
 DEFAULT_PORT = 8765
 DRAIN_S = 0.25
 _FIRST_AND_LAST = (TOPIC_TREE, "/robot/profile", "/sim/scene")  # the scene's first message is the arena
+_RECENT = {TOPIC_EVENTS: 1000, TOPIC_LOG: 200}  # the newest so many of these
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,10 @@ class _Latest:
             if topic in _FIRST_AND_LAST:
                 kept = self.kept.get(topic, [])
                 self.kept[topic] = [*kept[:1], (channel, payload, stamp)]
+            elif topic in _RECENT:
+                kept = self.kept.setdefault(topic, [])
+                kept.append((channel, payload, stamp))
+                del kept[: -_RECENT[topic]]
             elif topic == TOPIC_STATUS:
                 record = json.loads(payload)
                 if record["full"] or record["tree"] != self.status.get("tree"):

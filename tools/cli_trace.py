@@ -198,20 +198,53 @@ def print_divergence(found, heading: str) -> None:
 
 @trace_app.command("view")
 def trace_view(
-    file: TraceFile,
+    file: Annotated[Path | None, typer.Argument(help="trace file (.mcap); none with --live")] = None,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="the page (default: beside the trace)")] = None,
     open_: Annotated[bool, typer.Option("--open", help="open the page in a browser")] = False,
+    live: Annotated[
+        str | None, typer.Option(help="watch a running round instead: the address `--live` printed, ws://HOST:PORT")
+    ] = None,
+    port: Annotated[int, typer.Option(help="with --live: the page's port on 127.0.0.1 (0: any free one)")] = 0,
     force: ForceOption = False,
 ) -> None:
-    """Write one self-contained HTML page of the run: timeline, tree, map, camera, blackboard, plots."""
+    """Write one self-contained HTML page of the run: timeline, tree, map, camera, blackboard, plots.
+    With --live, serve the same page fed by a running round until Ctrl-C."""
     from .viewer import write_page
 
+    if live is not None:
+        _view_live(live, port, open_)
+        return
+    if file is None:
+        raise typer.BadParameter("give a trace file, or --live ws://HOST:PORT", param_hint="FILE")
     target = output or file.with_suffix(".html")
     _claim(target, "-o", [file], force)
     page = write_page(_read(file), target)
     out.print(f"wrote {page} ({page.stat().st_size / 1e6:.1f} MB)", highlight=False)
     if open_:
         webbrowser.open(page.resolve().as_uri())
+
+
+def _view_live(url: str, port: int, open_page: bool) -> None:
+    from .live_view import serve
+
+    if not url.startswith(("ws://", "wss://")):
+        raise typer.BadParameter(f"{url!r} is not a ws://HOST:PORT address", param_hint="--live")
+    try:
+        server, feed = serve(url, port=port)
+    except OSError as exc:
+        raise typer.BadParameter(f"cannot serve the page on port {port}: {exc.strerror}", param_hint="--port") from None
+    host, bound = server.server_address[:2]
+    page = f"http://{host}:{bound}/"
+    out.print(f"live viewer of {url}: {page} (Ctrl-C to stop)", highlight=False)
+    if open_page:
+        webbrowser.open(page)
+    try:
+        server.serve_forever(poll_interval=0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        feed.closing = True
+        server.server_close()
 
 
 @trace_app.command("export")

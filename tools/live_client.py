@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
+import math
 import struct
 import time
 from dataclasses import dataclass
@@ -35,7 +36,9 @@ def _decoder(channel: dict[str, Any], protobuf: ProtobufDecoder):
     return None
 
 
-async def _receive(url: str, topics: set[str], until, seconds: float, connect_s: float) -> list[LiveMessage]:
+async def _session(url: str, topics: set[str], handle, seconds: float, connect_s: float) -> str:
+    """Connect, subscribe and pass each message to `handle` until it returns True; returns why it ended:
+    "done", "timeout" or "closed" (the server went away)."""
     import websockets
 
     deadline = time.monotonic() + connect_s
@@ -47,20 +50,22 @@ async def _receive(url: str, topics: set[str], until, seconds: float, connect_s:
             if time.monotonic() > deadline:
                 raise
             await asyncio.sleep(0.1)
-    out: list[LiveMessage] = []
     channels: dict[int, dict[str, Any]] = {}
     decoders: dict[int, Any] = {}
     protobuf = ProtobufDecoder()
     next_id = 1
     end = time.monotonic() + seconds
     async with ws:
-        while time.monotonic() < end and not until(out):
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return "timeout"
             try:
-                frame = await asyncio.wait_for(ws.recv(), timeout=max(end - time.monotonic(), 0.01))
+                frame = await asyncio.wait_for(ws.recv(), timeout=None if math.isinf(left) else left)
             except TimeoutError:
-                break
+                return "timeout"
             except websockets.ConnectionClosed:
-                break
+                return "closed"
             if isinstance(frame, str):
                 op = json.loads(frame)
                 if op.get("op") != "advertise":
@@ -80,9 +85,15 @@ async def _receive(url: str, topics: set[str], until, seconds: float, connect_s:
                 if decode is None:
                     continue
                 channel = channels[subscription]
-                message = decode(frame[13:])
-                out.append(LiveMessage(channel["topic"], log_time / 1e9, time.monotonic(), message, channel))
-    return out
+                message = LiveMessage(channel["topic"], log_time / 1e9, time.monotonic(), decode(frame[13:]), channel)
+                if handle(message):
+                    return "done"
+
+
+def watch(url: str, handle, topics: set[str] | None = None, seconds: float = math.inf, connect_s: float = 10.0) -> str:
+    """Pass every message of `topics` (all when None) to `handle(message)` until it returns True, the
+    server closes ("closed") or `seconds` pass ("timeout"); waits up to `connect_s` for the server."""
+    return asyncio.run(_session(url, set(topics or ()), handle, seconds, connect_s))
 
 
 def receive(
@@ -90,4 +101,12 @@ def receive(
 ) -> list[LiveMessage]:
     """The messages of `topics` (all when None) received within `seconds`, or until `until(messages)`
     is true; waits up to `connect_s` for the server to come up."""
-    return asyncio.run(_receive(url, set(topics or ()), until or (lambda _: False), seconds, connect_s))
+    got: list[LiveMessage] = []
+    done = until or (lambda _: False)
+
+    def keep(message: LiveMessage) -> bool:
+        got.append(message)
+        return done(got)
+
+    watch(url, keep, topics, seconds, connect_s)
+    return got

@@ -87,7 +87,7 @@ def _rgb(color: dict) -> str:
     return "#{:02x}{:02x}{:02x}".format(*(round(255 * color[k]) for k in "rgb"))
 
 
-def _bounds(arena: dict, poses: list[list]) -> list[float]:
+def bounds(arena: dict, poses: list[list]) -> list[float]:
     xs = [v for s in arena["prior"] for v in (s[0], s[2])] + [p[1] for p in poses if p[1] is not None]
     ys = [v for s in arena["prior"] for v in (s[1], s[3])] + [p[2] for p in poses if p[2] is not None]
     if not xs:
@@ -95,7 +95,7 @@ def _bounds(arena: dict, poses: list[list]) -> list[float]:
     return [min(xs), min(ys), max(xs), max(ys)]
 
 
-def _plots(truth: list[list], estimate: list[list], board: list[list]) -> dict[str, dict]:
+def plots(truth: list[list], estimate: list[list], board: list[list]) -> dict[str, dict]:
     error = []
     if truth and estimate:
         times = [r[0] for r in truth]
@@ -168,7 +168,7 @@ def view_data(data: TraceData) -> dict[str, Any]:
         "events": events,
         "logs": logs,
         "arena": arena,
-        "bounds": _bounds(arena, truth or estimate),
+        "bounds": bounds(arena, truth or estimate),
         "blocks": blocks,
         "truth": truth,
         "estimate": estimate,
@@ -180,16 +180,21 @@ def view_data(data: TraceData) -> dict[str, Any]:
             "footprint_side": robot.get("footprint_side", 0.378),
             "sonars": robot.get("sonars", []),
         },
-        "plots": _plots(truth, estimate, timed_board),
+        "plots": plots(truth, estimate, timed_board),
     }
 
 
 def page_html(data: TraceData) -> str:
     """The self-contained page for a trace."""
+    return page_html_of(view_data(data), data.path.name)
+
+
+def page_html_of(rows: dict[str, Any], title: str) -> str:
+    """The page with `rows` (what `view_data` gives) embedded."""
     template = resources.files("shelterbot.tools").joinpath("viewer_page.html").read_text(encoding="utf-8")
-    body = json.dumps(view_data(data), separators=(",", ":"), allow_nan=False)
+    body = json.dumps(rows, separators=(",", ":"), allow_nan=False)
     body = body.replace("</", "<\\/")  # never ends the <script> element early
-    return template.replace("/*TRACE_DATA*/null", body, 1).replace("{{TITLE}}", html.escape(data.path.name))
+    return template.replace("/*TRACE_DATA*/null", body, 1).replace("{{TITLE}}", html.escape(title))
 
 
 def write_page(data: TraceData, out: Path) -> Path:

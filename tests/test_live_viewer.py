@@ -1,0 +1,91 @@
+"""`trace view --live`: the viewer's page, in a real browser, fed by a running sim; it keeps working
+and says so when the run ends or its connection drops."""
+
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is needed")
+
+
+def _spawn(args: list[str], pattern: str) -> tuple[subprocess.Popen, str]:
+    """Start a shelterbot command and wait for the address it prints."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "shelterbot.tools.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        found = re.search(pattern, line)
+        if found:
+            return proc, found.group(0)
+        if not line and proc.poll() is not None:
+            break
+    proc.kill()
+    pytest.fail(f"{args[0]} never printed its address")
+
+
+def _watch(page_url: str, check) -> None:
+    playwright = pytest.importorskip("playwright.sync_api")
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox"])
+        try:
+            page = browser.new_page(viewport={"width": 1600, "height": 1000})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(page_url)
+            page.wait_for_function("document.body.dataset.ready === '1'")
+            check(page)
+            assert not errors, errors
+        finally:
+            browser.close()
+
+
+def _live_state(page, state: str, timeout_s: float = 60) -> str:
+    page.wait_for_function(
+        f"document.getElementById('complete').dataset.state === '{state}'", timeout=timeout_s * 1000
+    )
+    return page.evaluate("document.getElementById('complete').textContent")
+
+
+@pytest.mark.parametrize("ending", ["stopped", "killed"])
+def test_the_live_page_follows_the_round_and_says_how_it_ended(ending):
+    sim, ws = _spawn(["sim", "--no-trace", "-q", "--seed", "3", "--live", "0"], r"ws://127\.0\.0\.1:\d+")
+    view, http = _spawn(["trace", "view", "--live", ws, "--port", "0"], r"http://127\.0\.0\.1:\d+/")
+    try:
+
+        def check(page):
+            _live_state(page, "connected")
+            page.wait_for_function("window.viewer.tick > 0", timeout=60_000)
+            first = page.evaluate("window.viewer.tick")
+            page.wait_for_function(f"window.viewer.tick > {first} + 20", timeout=60_000)  # it advances
+            state = page.evaluate("window.viewer.state()")
+            assert state["statuses"] and state["truth"] is not None  # the tree and the map are drawn
+            if ending == "stopped":
+                sim.send_signal(signal.SIGINT)
+                text = _live_state(page, "ended")
+                assert "SIGINT" in text
+            else:
+                sim.kill()
+                text = _live_state(page, "lost")
+                assert "lost" in text
+            reached = page.evaluate("window.viewer.tick")
+            page.evaluate("window.viewer.seek(10)")  # the page still works: scrub back to tick 10
+            assert page.evaluate("window.viewer.tick") == 10 and reached > 10
+
+        _watch(http, check)
+    finally:
+        sim.kill()
+        view.send_signal(signal.SIGINT)
+        view.communicate(timeout=20)
+        sim.communicate(timeout=20)
+    assert view.returncode == 0
