@@ -55,6 +55,7 @@ class Engine:
         duration_s: float | None = None,
         prior_map: Any = None,
         on_tick: Any = None,
+        watcher: Any = None,
     ):
         if rate_hz <= 0:
             raise ValueError("the tick rate must be positive")
@@ -65,6 +66,8 @@ class Engine:
         self.rng = np.random.default_rng(seed)
         self.prior_map = prior_map
         self.on_tick = on_tick  # called as on_tick(engine) after every tick: for observers (scoring, metrics)
+        self.watcher = watcher  # a reload.MissionWatcher: saved edits replace the tree between ticks
+        self.depth = 0  # how many fallback switches the run has made
         self.duration = duration_s if duration_s is not None else mission.round.duration_s
         self._stop_reason: str | None = None
         self.mission = mission
@@ -90,7 +93,9 @@ class Engine:
             for s, h in previous.items():
                 signal.signal(s, h)
 
-    def _start(self, mission: Mission, t: float, tick: int, carried: dict[str, Any]) -> None:
+    def _start(
+        self, mission: Mission, t: float, tick: int, carried: dict[str, Any], reload: dict[str, Any] | None = None
+    ) -> None:
         self.mission = mission
         self.board = Blackboard(mission.keys.values())
         for key, value in carried.items():
@@ -117,8 +122,11 @@ class Engine:
         self.built.root.setup_with_descendants()
         if self.trace is not None:
             self.trace.tree(t, mission.name, self.built)
-            self.trace.event(t, tick, "start", mission=mission.name, file=mission.display)
-            self.trace.log(t, "info", f"mission {mission.name} started ({mission.display})", "engine")
+            if reload is not None:
+                self.trace.event(t, tick, "reload", mission=mission.name, **reload)
+            else:
+                self.trace.event(t, tick, "start", mission=mission.name, file=mission.display)
+                self.trace.log(t, "info", f"mission {mission.name} started ({mission.display})", "engine")
 
     def run(self) -> RunResult:
         clock = self.hal.clock
@@ -148,6 +156,10 @@ class Engine:
                         skipped += 1
                         clock.sleep_until(t0 + (tick + skipped) * self.period)
                         continue
+                if self.watcher is not None:
+                    change = self.watcher.poll()
+                    if change is not None:
+                        self._reload(change, elapsed, tick)
                 assert self.board is not None and self.built is not None
                 values = self.board.values
                 remaining = self.duration - elapsed
@@ -182,6 +194,7 @@ class Engine:
                             carried=carried,
                         )
                     switched = elapsed if switched is None else switched
+                    self.depth += 1
                     self._start(fb.mission, elapsed, tick, carried)
                 elif status == Status.SUCCESS:
                     outcome, reason = "success", "the mission's root succeeded"
@@ -209,6 +222,47 @@ class Engine:
             switched,
             dict(self.board.values) if self.board else {},
         )
+
+    def _reload(self, change: Any, t: float, tick: int) -> None:
+        """Put a saved edit's tree in place of the running one, or report why it was refused."""
+        assert self.ctx is not None and self.board is not None
+        where = ", ".join(change.changed) or "the mission"
+        target = change.mission
+        for _ in range(self.depth if target is not None else 0):
+            target = target.fallback.mission if target and target.fallback else None
+        if change.error is not None or target is None:
+            problems = (
+                [d.format() for d in change.error.diagnostics]
+                if change.error is not None
+                else [f"the edited mission has no fallback at depth {self.depth}, where the run is"]
+            )
+            self.ctx.log("error", f"reload refused ({where}), the running tree carries on: {problems[0]}", "reload")
+            if self.trace is not None:
+                self.trace.event(t, tick, "reload_refused", files=change.changed, sha256=change.digest, errors=problems)
+            return
+        self._halt(t, tick)  # running leaves are halted: the drive stops for this tick
+        self.hal.stop_all()
+        old = {k: d.type for k, d in self.board.decls.items() if not d.builtin}
+        new = {k.name: k.type for k in target.keys.values() if not k.builtin}
+        removed, added = sorted(old.keys() - new.keys()), sorted(new.keys() - old.keys())
+        retyped = sorted(k for k in old.keys() & new.keys() if old[k] != new[k])
+        carried = {k: v for k, v in self.board.values.items() if k in new and old.get(k) == new[k]}
+        info = {
+            "files": change.changed,
+            "sha256": change.digest,
+            "removed_keys": removed,
+            "added_keys": added,
+            "retyped_keys": retyped,
+        }
+        self._start(target, t, tick, carried, reload=info)
+        said = f"reloaded {where} (sha256 {change.digest[:12]})"
+        if removed:
+            said += "; blackboard keys dropped: " + ", ".join(removed)
+        if added:
+            said += "; new keys at their defaults: " + ", ".join(added)
+        if retyped:
+            said += "; keys of a new type, at their defaults: " + ", ".join(retyped)
+        self.ctx.log("warning" if removed or retyped else "info", said, "reload")
 
     def _pause(self, t: float, tick: int, waiting: str | None, paused: str | None) -> str | None:
         """Enter, stay in or leave the pause while the HAL waits for its link; returns the new state."""

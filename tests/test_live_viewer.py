@@ -51,9 +51,7 @@ def _watch(page_url: str, check) -> None:
 
 
 def _live_state(page, state: str, timeout_s: float = 60) -> str:
-    page.wait_for_function(
-        f"document.getElementById('complete').dataset.state === '{state}'", timeout=timeout_s * 1000
-    )
+    page.wait_for_function(f"document.getElementById('complete').dataset.state === '{state}'", timeout=timeout_s * 1000)
     return page.evaluate("document.getElementById('complete').textContent")
 
 

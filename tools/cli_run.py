@@ -62,6 +62,9 @@ def run(
         str | None,
         typer.Option(help="serve the run live to Foxglove or `trace view --live` on [HOST:]PORT (host 127.0.0.1)"),
     ] = None,
+    watch: Annotated[
+        bool, typer.Option("--watch", help="reload the mission when its file or an include is saved")
+    ] = False,
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
     overrides: SetOption = None,
@@ -90,6 +93,7 @@ def run(
             record_frames,
             force,
             live,
+            watch,
         )
     )
 
@@ -109,6 +113,9 @@ def sim(
     realtime: Annotated[bool, typer.Option(help="pace the simulation to the wall clock")] = False,
     record_frames: Annotated[
         bool, typer.Option("--record-frames", help="record every camera frame losslessly (for an exact replay)")
+    ] = False,
+    watch: Annotated[
+        bool, typer.Option("--watch", help="reload the mission when its file or an include is saved")
     ] = False,
     as_json: RunOption = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print no mission log lines")] = False,
@@ -137,6 +144,7 @@ def sim(
             record_frames,
             force,
             live,
+            watch,
         )
     )
 
@@ -162,6 +170,7 @@ class RunOptions:
     record_frames: bool = False
     force: bool = False
     live: str | None = None
+    watch: bool = False
 
 
 def check_numbers(o: RunOptions) -> None:
@@ -222,7 +231,12 @@ def execute(o: RunOptions) -> None:
         raise typer.Exit(FAULT_EXIT) from None
     if not o.quiet:
         setup_logging(False)
-    live = None
+    live = watcher = None
+    if o.watch:
+        from ..engine.reload import MissionWatcher
+
+        watcher = MissionWatcher(path, loaded, parse_overrides(o.overrides or []))
+        err.print(f"watching {len(watcher.files)} mission file(s): a saved edit replaces the tree", highlight=False)
     try:
         if o.live is not None:
             live = LiveServer(parse_address(o.live))
@@ -239,6 +253,7 @@ def execute(o: RunOptions) -> None:
             prior_map=prior,
             record_frames=o.record_frames,
             live=live,
+            watcher=watcher,
         )
     except UserError as exc:
         raise fail(exc) from None

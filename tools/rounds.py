@@ -48,11 +48,13 @@ def play_round(
     prior_map: Any = None,
     record_frames: bool = False,
     live: Any = None,
+    watcher: Any = None,
 ) -> tuple[dict[str, Any], Any]:
     """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result).
 
     The prior map is the simulated arena's when there is one, else `prior_map` (the real robot's).
-    With `live` (a LiveServer) the trace's channels are also served while the round runs."""
+    With `live` (a LiveServer) the trace's channels are also served while the round runs; with
+    `watcher` (a reload.MissionWatcher) saved edits of the mission replace its tree between ticks."""
     from ..engine.runner import Engine
     from ..engine.trace import Trace
     from ..hal.recording import HalRecorder
@@ -87,6 +89,7 @@ def play_round(
         duration_s=duration,
         prior_map=world.arena.prior() if world is not None else prior_map,
         on_tick=localization_error,
+        watcher=watcher,
     )
     with engine.signals() if handle_signals else contextlib.nullcontext():
         result = engine.run()
