@@ -56,3 +56,9 @@ def test_fault_matrix_bench_quick_prints_its_figures():
 def test_soak_bench_quick_prints_its_figures():
     figures = quick_figures("soak", timeout=600)
     assert figures["rounds"] == 5 and figures["rss_after_first_mb"] > 0
+
+
+def test_live_bench_quick_prints_its_figures():
+    figures = quick_figures("live", timeout=300)
+    assert {"latency_median_ms", "live_cost_ratio", "reload_median_ms"} <= set(figures)
+    assert figures["received"] > 0 and figures["reloads"] == figures["edits"]
