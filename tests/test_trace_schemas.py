@@ -79,11 +79,15 @@ def test_an_old_trace_reads_as_a_new_one(trace):
     assert result.exit_code == 0 and "agree at every tick" in result.output, result.output
 
 
-@pytest.mark.parametrize("command", [["trace", "stats"], ["trace", "view", "-o", "{tmp}/page.html"]])
+@pytest.mark.parametrize("command", [["trace", "stats"], ["trace", "view", "-o", "{tmp}/page.html"], ["replay"]])
 def test_the_trace_tools_read_an_old_trace(tmp_path, command):
     args = [part.replace("{tmp}", str(tmp_path)) for part in command]
-    result = runner.invoke(app, [*args[:2], str(OLD_TRACE), *args[2:]])
-    assert result.exit_code == 0, result.output
+    at = 2 if args[0] == "trace" else 1
+    result = runner.invoke(app, [*args[:at], str(OLD_TRACE), *args[at:]])
+    if args[0] == "replay":  # open loop on JPEG frames a second apart: it parts from the recording, and says where
+        assert result.exit_code == 1 and "the replay diverges at tick" in result.output, result.output
+    else:
+        assert result.exit_code == 0, result.output
 
 
 def _shape(value):
