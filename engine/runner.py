@@ -126,7 +126,7 @@ class Engine:
                 self.trace.event(t, tick, "reload", mission=mission.name, **reload)
             else:
                 self.trace.event(t, tick, "start", mission=mission.name, file=mission.display)
-                self.trace.log(t, "info", f"mission {mission.name} started ({mission.display})", "engine")
+                self.trace.log(t, "info", f"mission {mission.name} started", "engine")
 
     def run(self) -> RunResult:
         clock = self.hal.clock

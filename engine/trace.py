@@ -21,9 +21,9 @@ from foxglove.channels import LogChannel
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from ..common.messages import log_message
+from ..common.trace_messages import Blackboard, Event, TickStatus, Tree, TreeNode, json_schema, schema_name, to_json
 from .builder import BuiltTree
 from .registry import Status
-from .trace_messages import Blackboard, Event, TickStatus, Tree, TreeNode, json_schema, schema_name, to_json
 from .trace_read import (  # noqa: F401  (re-exported: the trace's readers import them from here)
     TOPIC_BLACKBOARD,
     TOPIC_EVENTS,

@@ -170,4 +170,5 @@ def read_trace(path: str | Path) -> TraceData:
             data.error = f"{type(exc).__name__}: {exc}"
         except Exception as exc:  # a torn final record can surface as any decoding error
             data.error = f"{type(exc).__name__}: {exc}"
+    data.complete = data.complete and not data.error  # a footer without the closing magic is a cut file
     return data

@@ -19,8 +19,8 @@ from foxglove.channels import CompressedImageChannel
 from foxglove.messages import CompressedImage
 
 from ..common.messages import stamp
-from ..engine.trace_messages import CameraFrame as CameraFrameMessage
-from ..engine.trace_messages import CameraRead, Command, Value
+from ..common.trace_messages import CameraFrame as CameraFrameMessage
+from ..common.trace_messages import CameraRead, Command, Value
 from .base import Hal
 
 # device name -> the methods whose calls are commands (recorded with their arguments)

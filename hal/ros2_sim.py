@@ -31,7 +31,7 @@ CAMERA_HZ = 10.0
 def _set_time(msg: Any, t: float) -> None:
     """A `builtin_interfaces/Time` set to `t` seconds."""
     when = stamp(t)
-    msg.sec, msg.nanosec = when["sec"], when["nsec"]
+    msg.sec, msg.nanosec = when.sec, when.nsec
 
 
 class Ros2SimRobot:

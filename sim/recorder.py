@@ -29,7 +29,7 @@ from foxglove.messages import (
 )
 
 from ..common.messages import foxglove_pose, pose_in_frame, stamp
-from ..engine.trace_messages import LocalizationError
+from ..common.trace_messages import LocalizationError
 from ..maps.model import BLOCK_SIZE_M
 from .camera import COLOURS_RGB
 from .world import SimWorld

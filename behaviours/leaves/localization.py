@@ -7,8 +7,8 @@ from typing import Literal
 from foxglove.channels import PoseInFrameChannel
 
 from ...common.messages import pose_in_frame
+from ...common.trace_messages import Particles
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
-from ...engine.trace_messages import Particles
 from ..skills.localization import LocalizationParams, ParticleFilter
 from ..skills.sensing import observation_beams, wheel_travel
 from .access import robot_map, robot_profile

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
+from ...common.trace_messages import Path as PathMessage
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
-from ...engine.trace_messages import Path as PathMessage
 from ..skills.control import FollowerParams, PathFollower, Pid
 from ..skills.planning import (
     PlannerConfig,
