@@ -22,7 +22,7 @@ import time
 from rich.console import Console
 from rich.table import Table
 
-from shelterbot.tools.batch import make_jobs, run_local, wilson
+from shelterbot.tools.batch import failed, make_jobs, run_local, wilson
 
 FAULTS = {
     "none": None,
@@ -67,7 +67,7 @@ def main() -> None:
         cell = table.setdefault(name, {}).setdefault(row["mission"], {"n": 0, "wins": 0, "errors": 0})
         cell["n"] += 1
         cell["wins"] += bool(row.get("success"))
-        cell["errors"] += bool(row.get("error"))
+        cell["errors"] += failed(row)
     figures: dict[str, dict] = {}
     view = Table("fault", *[f"{m} success" for m in missions], *[f"{m} vs baseline" for m in missions])
     for name in FAULTS:

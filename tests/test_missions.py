@@ -205,7 +205,7 @@ def test_batch_runs_missions_over_arenas_and_maps_and_writes_csv_json_and_a_plot
         ("primary", str(bundled_arena_path())),
         ("primary", "generated:7"),
     ]
-    assert all(r["time_s"] == "20.0" and r["error"] == "" for r in rows)
+    assert all(r["time_s"] == "20.0" and r["error"] == "none" for r in rows)  # a string column, never empty
     data = json.loads((out / "runs.json").read_text())
     assert data["missions"]["primary"]["runs"] == 2 and len(data["runs"]) == 4
     assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"

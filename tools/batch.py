@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import statistics
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -53,14 +54,41 @@ class Job:
         return self.map_file if self.map_file else f"generated:{self.arena_seed}"
 
 
+NO_ERROR = "none"  # the error column of a round that raised nothing: a string, never an empty cell
+
+
+def failed(row: dict) -> bool:
+    """Whether a round raised (its row carries the error instead of a score)."""
+    return row.get("error", NO_ERROR) != NO_ERROR
+
+
+def bundled_missions() -> list[str]:
+    """The names of the bundled missions (`batch --missions` takes them)."""
+    from importlib import resources
+
+    return sorted(
+        p.name[: -len(".yaml")] for p in resources.files("shelterbot.missions").iterdir() if p.name.endswith(".yaml")
+    )
+
+
 def mission_path(name: str) -> Path:
-    """A bundled mission by name (primary, fallback, drive_over, ...) or a mission file's path."""
+    """A bundled mission by name (primary, fallback, drive_over, ...) or a mission file's path; a
+    name that is neither is one error that lists the bundled missions."""
     from importlib import resources
 
     candidate = Path(name)
     if candidate.suffix in (".yaml", ".yml") or candidate.exists():
         return candidate
-    return Path(str(resources.files("shelterbot.missions").joinpath(f"{name}.yaml")))
+    bundled = Path(str(resources.files("shelterbot.missions").joinpath(f"{name}.yaml")))
+    if not bundled.is_file():
+        from ..common.errors import UserError, did_you_mean
+
+        known = bundled_missions()
+        hint = did_you_mean(name, known) or "give a mission file, or a bundled mission: " + ", ".join(known)
+        raise UserError.single(
+            "--missions", "unknown-mission", f"'{name}' is neither a mission file nor a bundled mission", hint
+        )
+    return bundled
 
 
 def make_jobs(
@@ -118,7 +146,7 @@ def run_job(job: Job) -> dict[str, Any]:
         best = max(summary.get("towers", []), key=lambda t: (t["blocks"], -t["distance_to_site_m"]), default=None)
         row["best_tower_blocks"] = best["blocks"] if best else 0
         row["best_tower_distance_m"] = best["distance_to_site_m"] if best else None
-        row["error"] = ""
+        row["error"] = NO_ERROR
     except Exception as exc:
         row.update({"success": False, "error": f"{type(exc).__name__}: {exc}"})
     row["wall_s"] = round(time.perf_counter() - t0, 2)
@@ -181,10 +209,10 @@ def per_mission(rows: list[dict]) -> dict[str, dict[str, Any]]:
             "runs": len(mine),
             "successes": len(wins),
             "success_rate": round(len(wins) / len(mine), 4) if mine else 0.0,
-            "median_tower_time_s": times[len(times) // 2] if times else None,
+            "median_tower_time_s": statistics.median(times) if times else None,
             "mean_blocks_collected": round(sum(r.get("blocks_collected") or 0 for r in mine) / len(mine), 2),
-            "errors": sum(1 for r in mine if r.get("error")),
-            "median_wall_s": sorted(r["wall_s"] for r in mine)[len(mine) // 2],
+            "errors": sum(1 for r in mine if failed(r)),
+            "median_wall_s": statistics.median(r["wall_s"] for r in mine),
         }
     return out
 

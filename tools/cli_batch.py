@@ -107,7 +107,7 @@ def batch(
         )
     out.print(table)
     out.print(f"wrote {paths['csv']}, {paths['json']}, {paths['png']}", highlight=False)
-    failed = [r for r in rows if r.get("error")]
+    failed = [r for r in rows if batching.failed(r)]
     for r in failed[:5]:
         err.print(f"  {r['mission']} on {r['map']} (seed {r['seed']}): {r['error']}", highlight=False)
     raise typer.Exit(1 if failed or len(rows) < len(jobs) else 0)

@@ -1,0 +1,48 @@
+"""What a newcomer met (issue: progress, hints, exit codes, trace views, batch files): each a
+behaviour a user relies on, checked as they would meet it."""
+
+import csv
+import io
+import sys
+
+from typer.testing import CliRunner
+
+from shelterbot.tools.batch import NO_ERROR, per_mission, write_results
+from shelterbot.tools.cli import app
+
+runner = CliRunner()
+CLI = [sys.executable, "-m", "shelterbot.tools.cli"]
+
+
+def _row(mission: str, seed: int, tower_time: float | None, wall: float, error: str = NO_ERROR) -> dict:
+    return {
+        "mission": mission,
+        "map": "generated:1",
+        "seed": seed,
+        "success": tower_time is not None,
+        "tower_time_s": tower_time,
+        "blocks_collected": 6 if tower_time else 2,
+        "wall_s": wall,
+        "error": error,
+    }
+
+
+def test_batch_medians_of_an_even_count_are_the_mean_of_the_middle_two():
+    figures = [(100.0, 10.0), (300.0, 20.0), (200.0, 30.0), (400.0, 40.0)]
+    rows = [_row("primary", i, t, w) for i, (t, w) in enumerate(figures)]
+    stats = per_mission(rows)["primary"]
+    assert stats["median_tower_time_s"] == 250.0 and stats["median_wall_s"] == 25.0
+
+
+def test_runs_csv_error_column_is_a_string_in_every_row(tmp_path):
+    rows = [_row("primary", 1, 100.0, 10.0), _row("primary", 2, None, 5.0, "ValueError: bad map")]
+    paths = write_results(rows, tmp_path, {})
+    read = list(csv.DictReader(io.StringIO(paths["csv"].read_text())))
+    assert [r["error"] for r in read] == ["none", "ValueError: bad map"]  # no empty cell to read as NaN
+    assert per_mission(rows)["primary"]["errors"] == 1
+
+
+def test_batch_with_an_unknown_mission_lists_the_bundled_ones(tmp_path):
+    result = runner.invoke(app, ["batch", "--missions", "nosuch", "--arenas", "1", "-o", str(tmp_path / "out")])
+    assert result.exit_code == 2
+    assert "site-packages" not in result.output and "primary" in result.output and "fallback" in result.output
