@@ -5,6 +5,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from shelterbot.engine.loader import load_mission
+from shelterbot.engine.trace import read_trace
 from shelterbot.tools.cli import app
 
 ROOT = Path(__file__).parent.parent
@@ -29,6 +30,16 @@ def test_the_primary_mission_explores_and_collects_for_a_whole_round(tmp_path):
     assert summary["outcome"] == "round_end"  # it keeps collecting all round, as the document does
     assert summary["blocks_collected"] >= 3
     assert summary["success"] == any(t["blocks"] >= 6 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"])
+    # the log counts every block stored, the sixth too (it hands over to construction mid-stow)
+    counts, expected = [], 1
+    for _, m in read_trace(tmp_path / "primary.mcap").topic("/log"):
+        if m["message"].startswith("tower"):
+            expected = 1
+        elif "block(s) stored" in m["message"]:
+            counts.append(int(m["message"].split()[0]))
+            assert counts[-1] == expected, counts
+            expected += 1
+    assert len(counts) == summary["blocks_collected"]
 
 
 def test_shelter_construction_leaves_a_standing_tower_at_the_site(tmp_path):

@@ -27,6 +27,6 @@ tree:
           child:
             ApproachBlock
       - GraspBlock
+      - log: "{blocks_stored} block(s) stored, columns {column_counts}"
       - MoveArm: {pose: stow}
       - SwitchFlipper: {delay: 2.0}
-      - log: "{blocks_stored} block(s) stored, columns {column_counts}"

@@ -26,9 +26,10 @@ subtrees:
               seconds: 25
               child: ApproachBlock
           - GraspBlock
+          # logged as soon as the block is in: the sixth hands over to construction during the stow
+          - log: "{blocks_stored} block(s) stored, columns {column_counts}"
           - MoveArm: {pose: stow}
           - SwitchFlipper: {delay: 2.0}
-          - log: "{blocks_stored} block(s) stored, columns {column_counts}"
 
   fetch a block seen before:
     description: >-
