@@ -38,9 +38,15 @@ class Faults(BaseModel):
         for part in spec.split(","):
             name, sep, value = part.partition("=")
             name = name.strip()
-            if not sep or name not in cls.model_fields:
+            if name not in cls.model_fields:
                 hint = did_you_mean(name, cls.model_fields) or f"faults: {', '.join(cls.model_fields)}"
                 raise UserError.single("--faults", "bad-faults", f"bad fault '{part.strip()}'", hint)
+            field = cls.model_fields[name]
+            if not sep and field.annotation is bool:
+                value = "true"  # a switch named alone is on
+            elif not sep:
+                what = f"fault '{name}' needs a value: {name}=VALUE"
+                raise UserError.single("--faults", "bad-faults", what, field.description or "")
             values[name] = value.strip()
         try:
             return cls.model_validate(values)

@@ -4,12 +4,14 @@ behaviour a user relies on, checked as they would meet it."""
 import csv
 import io
 import sys
+from pathlib import Path
 
 from typer.testing import CliRunner
 
 from shelterbot.tools.batch import NO_ERROR, per_mission, write_results
 from shelterbot.tools.cli import app
 
+ROOT = Path(__file__).parent.parent
 runner = CliRunner()
 CLI = [sys.executable, "-m", "shelterbot.tools.cli"]
 
@@ -46,3 +48,23 @@ def test_batch_with_an_unknown_mission_lists_the_bundled_ones(tmp_path):
     result = runner.invoke(app, ["batch", "--missions", "nosuch", "--arenas", "1", "-o", str(tmp_path / "out")])
     assert result.exit_code == 2
     assert "site-packages" not in result.output and "primary" in result.output and "fallback" in result.output
+
+
+def test_validate_with_an_unknown_robot_or_parameter_is_a_usage_error():
+    mission = str(ROOT / "missions" / "primary.yaml")
+    for extra in (["--robot", "nosuch"], ["--set", "foo=1"]):
+        result = runner.invoke(app, ["validate", mission, *extra])
+        assert result.exit_code == 2, (extra, result.output)
+    assert runner.invoke(app, ["validate", mission]).exit_code == 0
+
+
+def test_a_fault_named_without_its_value_says_it_needs_one():
+    from shelterbot.common.errors import UserError
+    from shelterbot.sim.faults import Faults
+
+    try:
+        Faults.parse("sonar_dropout")
+    except UserError as exc:
+        text = str(exc)
+    assert "needs a value: sonar_dropout=VALUE" in text and "did you mean" not in text
+    assert Faults.parse("extra_wall").extra_wall is True  # a switch named alone is on

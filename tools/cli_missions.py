@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from ..common.errors import UserError, format_diagnostics
+from ..common.errors import COMMAND_LINE, UserError, format_diagnostics
 from .cli_support import (
     Format,
     SetOption,
@@ -25,7 +25,8 @@ def validate(
     fmt: Annotated[Format, typer.Option("--format", help="text (compiler style) or json")] = Format.text,
     overrides: SetOption = None,
 ) -> None:
-    """Check mission files: exit 0 when all are valid, 1 when any is not."""
+    """Check mission files: exit 0 when all are valid, 1 when any is not, 2 on a usage error (an
+    unknown --robot or --set name)."""
     from ..engine.loader import load_mission, parse_overrides
 
     try:
@@ -50,7 +51,8 @@ def validate(
         count = sum(len(r["diagnostics"]) for r in results)
         summary = f"{len(files)} file(s) checked: " + (f"{len(bad)} invalid, {count} error(s)" if bad else "all valid")
         err.print(summary, markup=False, highlight=False)
-    raise typer.Exit(1 if bad else 0)
+    usage = any(d.location.file == COMMAND_LINE for r in results for d in r["diagnostics"])
+    raise typer.Exit(2 if usage else 1 if bad else 0)
 
 
 def skills(
