@@ -68,3 +68,19 @@ def test_a_fault_named_without_its_value_says_it_needs_one():
         text = str(exc)
     assert "needs a value: sonar_dropout=VALUE" in text and "did you mean" not in text
     assert Faults.parse("extra_wall").extra_wall is True  # a switch named alone is on
+
+
+def test_the_end_of_a_run_says_how_to_look_at_its_trace(tmp_path):
+    trace = tmp_path / "run.mcap"
+    result = runner.invoke(app, ["sim", "--duration", "2", "--trace", str(trace), "-q"])
+    assert f"shelterbot trace view {trace} --open" in result.output
+
+
+def test_trace_view_open_without_a_browser_says_so(tmp_path, monkeypatch):
+    trace = tmp_path / "run.mcap"
+    runner.invoke(app, ["sim", "--duration", "2", "--trace", str(trace), "-q"])
+    monkeypatch.setenv("BROWSER", "")
+    monkeypatch.setattr("webbrowser._browsers", {}, raising=False)
+    monkeypatch.setattr("webbrowser._tryorder", [], raising=False)
+    result = runner.invoke(app, ["trace", "view", str(trace), "--open"])
+    assert result.exit_code == 0 and "no web browser found" in result.output

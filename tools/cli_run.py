@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 import signal
 import time
 from dataclasses import dataclass
@@ -286,7 +287,9 @@ def execute(o: RunOptions) -> None:
         if summary.get("localization_rmse_m") is not None:
             out.print(f"  localization error (RMS) {summary['localization_rmse_m'] * 100:.1f} cm", highlight=False)
         if trace_path:
-            out.print(f"  trace {trace_path}", highlight=False)
+            out.print(f"  trace {trace_path}", highlight=False, soft_wrap=True)
+            look = f"  look at it: shelterbot trace view {shlex.quote(str(trace_path))} --open"
+            out.print(look, highlight=False, soft_wrap=True, markup=False)
     if result.outcome == "stopped" and result.reason in ("SIGINT", "SIGTERM"):
         raise typer.Exit(128 + getattr(signal, result.reason).value)
     if result.outcome == "fault":

@@ -221,7 +221,17 @@ def trace_view(
     page = write_page(_read(file), target)
     out.print(f"wrote {page} ({page.stat().st_size / 1e6:.1f} MB)", highlight=False)
     if open_:
-        webbrowser.open(page.resolve().as_uri())
+        _open_in_browser(page.resolve().as_uri())
+
+
+def _open_in_browser(url: str) -> None:
+    """Open `url` in the user's browser, or say that there is none and where the page is."""
+    try:
+        opened = webbrowser.open(url)
+    except webbrowser.Error:
+        opened = False
+    if not opened:
+        err.print(f"no web browser found on this machine: open {url} in one", highlight=False, soft_wrap=True)
 
 
 def _view_live(url: str, port: int, open_page: bool) -> None:
@@ -237,7 +247,7 @@ def _view_live(url: str, port: int, open_page: bool) -> None:
     page = f"http://{host}:{bound}/"
     out.print(f"live viewer of {url}: {page} (Ctrl-C to stop)", highlight=False)
     if open_page:
-        webbrowser.open(page)
+        _open_in_browser(page)
     try:
         server.serve_forever(poll_interval=0.2)
     except KeyboardInterrupt:
