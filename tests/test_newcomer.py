@@ -6,6 +6,7 @@ import io
 import sys
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from shelterbot.tools.batch import NO_ERROR, per_mission, write_results
@@ -84,3 +85,38 @@ def test_trace_view_open_without_a_browser_says_so(tmp_path, monkeypatch):
     monkeypatch.setattr("webbrowser._tryorder", [], raising=False)
     result = runner.invoke(app, ["trace", "view", str(trace), "--open"])
     assert result.exit_code == 0 and "no web browser found" in result.output
+
+
+@pytest.fixture(scope="module")
+def short_trace(tmp_path_factory) -> Path:
+    trace = tmp_path_factory.mktemp("short") / "run.mcap"
+    assert runner.invoke(app, ["sim", "--duration", "20", "--seed", "3", "--trace", str(trace), "-q"]).exit_code in (
+        0,
+        1,
+    )
+    return trace
+
+
+def test_trace_show_gives_the_clock_keys_of_the_tick_shown(short_trace):
+    result = runner.invoke(app, ["trace", "show", str(short_trace), "--tick", "150"])
+    rows = {line.split("│")[1].strip(): line.split("│")[2].strip() for line in result.output.splitlines()
+            if line.count("│") >= 3}  # fmt: skip
+    assert rows["tick"] == "150" and float(rows["round_elapsed_s"]) == pytest.approx(15.0)
+    assert float(rows["round_remaining_s"]) == pytest.approx(5.0)  # of a 20 s round
+
+
+def test_trace_show_with_no_tick_shows_the_last_tick_the_tree_ran(short_trace):
+    result = runner.invoke(app, ["trace", "show", str(short_trace)])
+    assert "at tick 199 " in result.output and "· running ·" in result.output
+
+
+def test_trace_stats_piped_is_not_cut_and_names_each_never_ticked_node_with_its_file(short_trace):
+    from shelterbot.engine.trace import read_trace
+
+    result = runner.invoke(app, ["trace", "stats", str(short_trace)])
+    assert result.exit_code == 0
+    names = {n["name"] for n in read_trace(short_trace).trees()[0]["nodes"]}
+    longest = max(names, key=len)
+    assert len(longest) > 40 and longest in result.output  # one line, not cut or wrapped
+    never = result.output.split("never ticked:")[1].strip().splitlines()
+    assert never and all(".yaml:" in line for line in never)

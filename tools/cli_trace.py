@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import webbrowser
 from pathlib import Path
 from typing import Annotated
@@ -16,7 +17,7 @@ from ..common.errors import UserError
 from .cli_support import ForceOption, fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
-out = Console()
+out = Console(width=None if sys.stdout.isatty() else 240)  # piped output is not cut at 80 columns
 err = Console(stderr=True)
 
 TraceFile = Annotated[Path, typer.Argument(help="trace file (.mcap)")]
@@ -70,13 +71,13 @@ def trace_info(file: TraceFile) -> None:
 @trace_app.command("show")
 def trace_show(
     file: TraceFile,
-    tick: Annotated[int | None, typer.Option(help="the tick to show (default: the last)")] = None,
+    tick: Annotated[int | None, typer.Option(help="the tick to show (default: the last the tree ran)")] = None,
 ) -> None:
     """The tree at a tick: each node's status, or 'not ticked', and the blackboard then."""
     from .trace_report import Timeline
 
     timeline = Timeline.of(_read(file))
-    at = timeline.last_tick if tick is None else tick
+    at = timeline.last_ticked() if tick is None else tick
     if not 0 <= at <= timeline.last_tick:
         raise typer.BadParameter(f"the trace has ticks 0 to {timeline.last_tick}", param_hint="--tick")
     state = timeline.at(at)
@@ -84,7 +85,7 @@ def trace_show(
         out.print(f"nothing recorded by tick {at}")
         return
     nodes = state.tree["nodes"]
-    out.print(f"[bold]{state.tree.get('mission', '?')}[/] at tick {at} ({at * timeline.period_s:.1f} s)")
+    out.print(f"[bold]{state.tree.get('mission', '?')}[/] at tick {at} ({timeline.time_of(at):.1f} s)")
     branches: dict[int, Tree] = {}
     root = None
     for node in nodes:
@@ -154,7 +155,8 @@ def trace_stats(
     if never:
         out.print("never ticked:", highlight=False)
         for r in never:
-            out.print(f"  {r.node['name']} ({r.node['kind']}, line {r.node['line']})", highlight=False, markup=False)
+            where = f"{Path(r.node['file']).name}:{r.node['line']}"
+            out.print(f"  {r.node['name']} ({r.node['kind']}, {where})", highlight=False, markup=False)
 
 
 @trace_app.command("diff")

@@ -34,6 +34,7 @@ class Timeline:
     states: list[TickState] = field(default_factory=list)
     last_tick: int = 0
     period_s: float = 0.1
+    times: list[float] = field(default_factory=list)  # the time of each recorded tick
 
     @classmethod
     def of(cls, data: TraceData) -> Timeline:
@@ -48,6 +49,7 @@ class Timeline:
             else:
                 timeline.ticks.append(msg["tick"])
                 timeline.states.append(state)
+                timeline.times.append(t)
             times.append((msg["tick"], t))
         ends = [m["tick"] for m in data.events() if m.get("event") == "stop"]
         timeline.last_tick = max(ends + timeline.ticks[-1:] + [0])
@@ -61,7 +63,31 @@ class Timeline:
         return self.states[i] if i >= 0 else None
 
     def blackboard_at(self, tick: int) -> dict[str, Any]:
-        return self.data.blackboard_at(tick)
+        """Every key's value at `tick`, the clock keys (not recorded) as they were then."""
+        values = self.data.blackboard_at(tick)
+        t = self.time_of(tick)
+        start = self.data.blackboard_at(0).get("round_remaining_s")
+        if "tick" in values:
+            values["tick"] = tick
+        if "round_elapsed_s" in values:
+            values["round_elapsed_s"] = round(t, 3)
+        if isinstance(start, int | float) and "round_remaining_s" in values:
+            values["round_remaining_s"] = round(start - t, 3)
+        return values
+
+    def time_of(self, tick: int) -> float:
+        """The round's time at `tick`, from the recorded tick nearest before it."""
+        i = bisect.bisect_right(self.ticks, tick) - 1
+        if i < 0:
+            return tick * self.period_s
+        return self.times[i] + (tick - self.ticks[i]) * self.period_s
+
+    def last_ticked(self) -> int:
+        """The last tick the tree was ticked: the final record is the halt after it, if the run ended."""
+        last = self.states[-1] if self.states else None
+        if last is not None and not last.ticked and set(last.status) <= {"invalid"} and last.tick > 0:
+            return last.tick - 1
+        return self.last_tick
 
     def spans(self) -> list[tuple[TickState, int]]:
         """Each recorded state with the number of ticks it lasted (up to the next record)."""
