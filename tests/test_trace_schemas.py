@@ -86,6 +86,7 @@ def test_the_trace_tools_read_an_old_trace(tmp_path, command):
     result = runner.invoke(app, [*args[:at], str(OLD_TRACE), *args[at:]])
     if args[0] == "replay":  # open loop on JPEG frames a second apart: it parts from the recording, and says where
         assert result.exit_code == 1 and "the replay diverges at tick" in result.output, result.output
+        assert "each line: the recording against the replay" in result.output
     else:
         assert result.exit_code == 0, result.output
 

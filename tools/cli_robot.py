@@ -117,7 +117,7 @@ def replay(
     if found is None:
         out.print("[green]no divergence[/]: every decision matches the recording")
         return
-    print_divergence(found, "the replay diverges")
+    print_divergence(found, "the replay diverges", "the recording", "the replay")
     raise typer.Exit(1)
 
 

@@ -187,13 +187,14 @@ def trace_diff(
     if found is None:
         out.print("the two runs agree at every tick")
         return
-    print_divergence(found, "the runs diverge")
+    print_divergence(found, "the runs diverge", a.name, b.name)
     raise typer.Exit(1)
 
 
-def print_divergence(found, heading: str) -> None:
-    """Where and how two runs part (`trace diff`, `replay`): the tick, then up to 20 differences."""
-    out.print(f"{heading} at tick {found.tick} ({found.what}):", highlight=False)
+def print_divergence(found, heading: str, first: str, second: str) -> None:
+    """Where and how two runs part (`trace diff`, `replay`): the tick, which side each value is
+    from, then up to 20 differences."""
+    out.print(f"{heading} at tick {found.tick} ({found.what}); each line: {first} against {second}:", highlight=False)
     for line in found.details[:20]:
         out.print(f"  {line}", highlight=False, markup=False)
 
