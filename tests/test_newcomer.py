@@ -120,3 +120,18 @@ def test_trace_stats_piped_is_not_cut_and_names_each_never_ticked_node_with_its_
     assert len(longest) > 40 and longest in result.output  # one line, not cut or wrapped
     never = result.output.split("never ticked:")[1].strip().splitlines()
     assert never and all(".yaml:" in line for line in never)
+
+
+def test_trace_export_puts_the_time_clear_of_the_map(short_trace):
+    import numpy as np
+
+    from shelterbot.engine.trace import read_trace
+    from shelterbot.tools.trace_export import LABEL_BAND_PX, _Streams, draw_frame
+    from shelterbot.tools.viewer import view_data
+
+    view = view_data(read_trace(short_trace))
+    frame = draw_frame(view, _Streams(view), 0.0, 480)
+    black = np.all(frame == 0, axis=2)  # the label's ink (walls and robot are other colours)
+    wall = np.all(frame == (56, 50, 38), axis=2)
+    assert black[:LABEL_BAND_PX].any() and not black[LABEL_BAND_PX:].any()
+    assert wall[LABEL_BAND_PX:].any() and not wall[:LABEL_BAND_PX].any()

@@ -22,6 +22,9 @@ def _bgr(hex_colour: str) -> tuple[int, int, int]:
     return b, g, r
 
 
+LABEL_BAND_PX = 20
+
+
 class _Streams:
     def __init__(self, view: dict):
         self.view = view
@@ -33,7 +36,7 @@ class _Streams:
 
 
 def draw_frame(view: dict, streams: _Streams, t: float, width: int) -> np.ndarray:
-    """One frame of the map at time t (BGR)."""
+    """One frame at time t (BGR): the time in a band on top, the map under it."""
     x0, y0, x1, y1 = view["bounds"]
     margin = 0.15
     k = width / (x1 - x0 + 2 * margin)
@@ -76,8 +79,9 @@ def draw_frame(view: dict, streams: _Streams, t: float, width: int) -> np.ndarra
         corners = [(x + c * a - s * b, y + s * a + c * b) for a, b in square]
         cv2.polylines(img, [np.array([p(*q) for q in corners], np.int32)], True, colour, 2, cv2.LINE_AA)
         cv2.line(img, p(x, y), p(x + 1.3 * side * c, y + 1.3 * side * s), colour, 2, cv2.LINE_AA)
-    cv2.putText(img, f"{t:6.1f} s", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    return img
+    band = np.full((LABEL_BAND_PX, width, 3), 250, np.uint8)  # the time goes above the map, clear of its walls
+    cv2.putText(band, f"{t:6.1f} s", (6, LABEL_BAND_PX - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    return np.vstack([band, img])
 
 
 def export_animation(data: TraceData, out: Path, fps: int = 10, speed: float = 10.0, width: int = 480) -> int:
