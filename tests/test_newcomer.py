@@ -135,3 +135,12 @@ def test_trace_export_puts_the_time_clear_of_the_map(short_trace):
     wall = np.all(frame == (56, 50, 38), axis=2)
     assert black[:LABEL_BAND_PX].any() and not black[LABEL_BAND_PX:].any()
     assert wall[LABEL_BAND_PX:].any() and not wall[:LABEL_BAND_PX].any()
+
+
+def test_skills_shows_each_leafs_whole_description():
+    from shelterbot.engine.registry import leaves
+
+    result = runner.invoke(app, ["skills"], terminal_width=400)
+    doc = leaves()["ApproachBlock"].__doc__
+    paragraph = " ".join(line.strip() for line in doc.strip().split("\n\n")[0].splitlines())
+    assert " ".join(result.output.split()).count(paragraph) == 1

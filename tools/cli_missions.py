@@ -69,7 +69,7 @@ def skills(
         table = Table(
             title=f"[bold]{e['name']}[/]  [dim]{e['category']}[/]",
             title_justify="left",
-            caption=e["doc"].splitlines()[0] if e["doc"] else "",
+            caption=_first_paragraph(e["doc"]),
             caption_justify="left",
             expand=False,
         )
@@ -77,7 +77,7 @@ def skills(
             table.add_column(col)
         for a in e["args"]:
             default = "[red]required[/]" if a["required"] else repr(a["default"])
-            desc = a["description"] + (f" {a['range']}" if a.get("range") else "")
+            desc = a["description"] + (f" ({_range_text(a['range'])})" if a.get("range") else "")
             table.add_row(a["name"], a["type"], default, a["unit"] or "", desc)
         out.print(table)
         extra = []
@@ -92,6 +92,23 @@ def skills(
         if extra:
             out.print("  " + "; ".join(extra), highlight=False)
         out.print()
+
+
+def _first_paragraph(doc: str | None) -> str:
+    """A docstring's first paragraph as one line (its lines joined, not cut at the first)."""
+    lines = []
+    for line in (doc or "").strip().splitlines():
+        if not line.strip():
+            break
+        lines.append(line.strip())
+    return " ".join(lines)
+
+
+_BOUNDS = {"gt": ">", "ge": "≥", "lt": "<", "le": "≤"}
+
+
+def _range_text(bounds: dict) -> str:
+    return ", ".join(f"{_BOUNDS.get(k, k)} {v}" for k, v in bounds.items())
 
 
 def schema(
