@@ -3,6 +3,7 @@ behaviour a user relies on, checked as they would meet it."""
 
 import csv
 import io
+import subprocess
 import sys
 from pathlib import Path
 
@@ -144,3 +145,18 @@ def test_skills_shows_each_leafs_whole_description():
     doc = leaves()["ApproachBlock"].__doc__
     paragraph = " ".join(line.strip() for line in doc.strip().split("\n\n")[0].splitlines())
     assert " ".join(result.output.split()).count(paragraph) == 1
+
+
+def test_calibrate_sonar_refuses_a_fit_of_sonars_not_facing_a_wall(tmp_path):
+    profile = tmp_path / "robot.yaml"
+    profile.write_text((ROOT / "hal" / "robots" / "rss2015.yaml").read_text())
+    before = profile.read_bytes()
+    done = subprocess.run(  # the simulated robot at its start, sonars not square to any wall; it never moves
+        [*CLI, "calibrate", "sonar", "--profile", str(profile), "--hal", "sim"],
+        input="0.3\n0.6\n\n",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2 and "bad-fit" in done.stderr and "Traceback" not in done.stderr
+    assert profile.read_bytes() == before and not list(tmp_path.glob("*.part*"))

@@ -90,6 +90,28 @@ def _drive_back(hal: Any, profile: RobotProfile, distance: float) -> None:
     hal.clock.sleep_until(hal.clock.now() + 0.5)  # let it settle before the next readings
 
 
+SCALE_RANGE = (0.5, 2.0)  # a sonar reads its range in metres, give or take: outside this, the fit is not one
+MIN_R2 = 0.95
+
+
+def _check_fit(read: np.ndarray, measured: np.ndarray) -> None:
+    """Refuse readings that do not follow the measured distances (a sonar not facing the wall)."""
+    hint = "face the sonars square to a wall, measure again at each distance; the profile was not changed"
+    if float(np.ptp(read)) < 0.2 * float(np.ptp(measured)):
+        what = (
+            f"the sonars read {read.min():.3f}-{read.max():.3f} m while the distances went "
+            f"{measured.min():.3f}-{measured.max():.3f} m"
+        )
+        raise UserError.single("sonar", "bad-fit", what, hint)
+    scale, offset = np.polyfit(read, measured, 1)
+    r2 = 1 - float(np.sum((measured - (scale * read + offset)) ** 2)) / max(
+        float(np.sum((measured - measured.mean()) ** 2)), 1e-12
+    )
+    if not SCALE_RANGE[0] <= scale <= SCALE_RANGE[1] or r2 < MIN_R2:
+        what = f"the readings do not follow the distances (scale {scale:.4f}, fit R² {r2:.2f})"
+        raise UserError.single("sonar", "bad-fit", what, hint)
+
+
 def calibrate_sonar(
     hal: Any,
     profile: RobotProfile,
@@ -123,6 +145,7 @@ def calibrate_sonar(
         raise UserError.single("sonar", "too-few", "calibration needs readings at two distances at least")
     measured = np.array([r[0] for r in rows])
     read = np.array([r[1] for r in rows])
+    _check_fit(read, measured)
     scale, offset = np.polyfit(read, measured, 1)
     residual = measured - (scale * read + offset)
     noise = max(float(np.sqrt(np.mean(residual**2))), float(np.mean([r[2] for r in rows])), 0.002)
