@@ -238,8 +238,12 @@ class DecoderStats:
     lost: int = 0  # frames missing by their sequence numbers
 
 
+_SESSION_STARTS = (Msg.HELLO, Msg.HELLO_ACK)  # a new sender session: its sequence starts afresh
+
+
 class Decoder:
-    """Turns a byte stream into (kind, seq, message) tuples; bad frames are dropped and counted."""
+    """Turns a byte stream into (kind, seq, message) tuples; bad frames are dropped and counted.
+    A HELLO or HELLO_ACK starts a new session: a gap before it is not counted as lost frames."""
 
     def __init__(self) -> None:
         self._buf = bytearray()
@@ -283,7 +287,7 @@ class Decoder:
             except FrameError:
                 self.stats.corrupt += 1
                 continue
-            if self._last_seq is not None:
+            if self._last_seq is not None and kind not in _SESSION_STARTS:
                 self.stats.lost += (seq - self._last_seq - 1) & 0xFF
             self._last_seq = seq
             self.stats.frames += 1

@@ -160,3 +160,15 @@ def test_calibrate_sonar_refuses_a_fit_of_sonars_not_facing_a_wall(tmp_path):
     )
     assert done.returncode == 2 and "bad-fit" in done.stderr and "Traceback" not in done.stderr
     assert profile.read_bytes() == before and not list(tmp_path.glob("*.part*"))
+
+
+def test_a_second_laptop_session_on_the_board_is_not_counted_as_lost_frames():
+    from shelterbot.hal import protocol as P
+
+    first, second, dec = P.Encoder(), P.Encoder(), P.Decoder()
+    stream = [first.encode(P.Msg.HELLO, P.Hello())] + [first.encode(P.Msg.HEARTBEAT) for _ in range(40)]
+    stream += [second.encode(P.Msg.HELLO, P.Hello())] + [second.encode(P.Msg.HEARTBEAT) for _ in range(5)]
+    got = dec.feed(b"".join(stream))
+    assert len(got) == 47 and dec.stats.lost == 0  # the second run's sequence starts at 0 again
+    gap = second.encode(P.Msg.HEARTBEAT)  # a frame of the second session never sent
+    assert gap and dec.feed(second.encode(P.Msg.HEARTBEAT)) and dec.stats.lost == 1
