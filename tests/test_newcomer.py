@@ -172,3 +172,27 @@ def test_a_second_laptop_session_on_the_board_is_not_counted_as_lost_frames():
     assert len(got) == 47 and dec.stats.lost == 0  # the second run's sequence starts at 0 again
     gap = second.encode(P.Msg.HEARTBEAT)  # a frame of the second session never sent
     assert gap and dec.feed(second.encode(P.Msg.HEARTBEAT)) and dec.stats.lost == 1
+
+
+def test_the_dot_render_labels_nodes_as_the_mission_names_them(tmp_path):
+    import re
+
+    from shelterbot.engine.loader import load_mission
+    from shelterbot.tools.render import label
+
+    mission = load_mission(ROOT / "missions" / "primary.yaml")
+    out = tmp_path / "tree.dot"
+    assert runner.invoke(app, ["render", str(ROOT / "missions" / "primary.yaml"), "-o", str(out)]).exit_code == 0
+    text = out.read_text()
+    assert text.startswith('digraph "primary"') and "pastafarianism" not in text
+    labels = [m.replace('\\"', '"') for m in re.findall(r'label="((?:[^"\\]|\\.)*)"', text)]
+    expected = []
+
+    def walk(spec):
+        expected.append(label(spec))
+        for child in spec.children:
+            walk(child)
+
+    walk(mission.tree)
+    assert labels == expected  # no py_trees suffixes (log*, sequence*****), no glyph a PNG font lacks
+    assert not any(re.search(r"\*+$", t) or "Ⓜ" in t for t in labels)

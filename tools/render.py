@@ -5,15 +5,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import py_trees
-
 from ..common.errors import UserError
-from ..engine.blackboard import Blackboard
-from ..engine.builder import build_tree
 from ..engine.expressions import Expression
 from ..engine.loader import Mission, NodeSpec
-from ..engine.registry import RunContext
-from ..hal.clock import SimClock
 
 _DETAIL = {
     "timeout": lambda f: f"{f.seconds:g} s",
@@ -70,11 +64,43 @@ def unicode_tree(spec: NodeSpec, statuses: list[str] | None = None) -> str:
     return "\n".join(lines)
 
 
+_SHAPES = {  # py_trees' own look: composites by shape and colour, leaves grey
+    "sequence": ("box", "orange"),
+    "selector": ("octagon", "cyan"),
+    "parallel": ("parallelogram", "gold"),
+    "subtree": ("folder", "lightsteelblue"),
+}
+
+
 def dot_graph(mission: Mission):
-    """The tree as a pydot graph, drawn by py_trees from a tree built only for drawing."""
-    ctx = RunContext(Blackboard(mission.keys.values()), SimClock())
-    built = build_tree(mission.tree, ctx)
-    return py_trees.display.dot_tree(built.root)
+    """The tree as a pydot graph named after the mission, one node per mission node, labelled as in
+    the text render (names as the mission gives them, settings in words)."""
+    import pydot
+
+    graph = pydot.Dot(_quoted(mission.name), graph_type="digraph", ordering="out")
+    graph.set_node_defaults(fontname="Helvetica", fontsize="10", style="filled")
+    counter = [0]
+
+    def add(spec: NodeSpec, parent: str | None) -> None:
+        node_id = f"n{counter[0]}"
+        counter[0] += 1
+        if spec.children and spec.kind not in _SHAPES:
+            shape, colour = "ellipse", "ghostwhite"  # a decorator
+        else:
+            shape, colour = _SHAPES.get(spec.kind, ("ellipse", "gray85"))
+        graph.add_node(pydot.Node(node_id, label=_quoted(label(spec)), shape=shape, fillcolor=colour))
+        if parent is not None:
+            graph.add_edge(pydot.Edge(parent, node_id))
+        for child in spec.children:
+            add(child, node_id)
+
+    add(mission.tree, None)
+    return graph
+
+
+def _quoted(text: str) -> str:
+    """A DOT string literal."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def render(mission: Mission, out: Path | None) -> str | None:
