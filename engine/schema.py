@@ -31,10 +31,35 @@ def _allow_substitution(schema: dict) -> None:
 
 
 def _object(key: str, value: dict) -> dict:
-    return {"type": "object", "properties": {key: value}, "required": [key], "additionalProperties": False}
+    """One node kind as the mission writes it, `{kind: fields}`, titled by its kind for editors."""
+    return {
+        "title": key,
+        "type": "object",
+        "properties": {key: value},
+        "required": [key],
+        "additionalProperties": False,
+    }
 
 
-def mission_schema() -> dict:
+_NAME_MAPS = ("properties", "$defs", "patternProperties")  # their keys are names, not keywords
+
+
+def _units_into_descriptions(node: Any, names: bool = False) -> None:
+    """Move each field's unit (a keyword no JSON Schema validator knows) into its description."""
+    if isinstance(node, dict):
+        if not names and isinstance(node.get("unit"), str):
+            unit = node.pop("unit")
+            node["description"] = (str(node.get("description", "")) + f" (unit: {unit})").strip()
+        for key, value in node.items():
+            _units_into_descriptions(value, names=not names and key in _NAME_MAPS)
+    elif isinstance(node, list):
+        for value in node:
+            _units_into_descriptions(value)
+
+
+def mission_schema(include_file: bool = False) -> dict:
+    """The schema of a mission file, or with `include_file` of a file missions include (its own
+    schema: editors offer a mission's fields in a new file, and an include file's in one marked so)."""
     defs: dict[str, Any] = {}
     variants = []
     for kind, model in NODE_FIELDS.items():
@@ -45,6 +70,7 @@ def mission_schema() -> dict:
         if "child" in props:
             props["child"] = _NODE
         _allow_substitution(schema)
+        schema["title"] = kind
         defs[f"{kind}_node"] = schema
         value: dict = {"$ref": f"#/$defs/{kind}_node"}
         if kind in ("condition", "subtree"):
@@ -72,6 +98,7 @@ def mission_schema() -> dict:
             "additionalProperties": {"type": "string"},
         }
         schema["description"] = (cls.__doc__ or "").strip()
+        schema["title"] = kind
         defs[f"leaf_{kind}"] = schema
         options: list[dict] = [{"$ref": f"#/$defs/leaf_{kind}"}]
         if not schema.get("required"):
@@ -81,7 +108,7 @@ def mission_schema() -> dict:
             options.append(schema["properties"][cls.shorthand])
         variants.append(_object(kind, {"anyOf": options}))
     if bare:
-        variants.append({"type": "string", "enum": bare})
+        variants.append({"title": "a leaf by its kind alone", "type": "string", "enum": bare})
     defs["Node"] = {"oneOf": variants}
 
     top = _model(MissionFile, defs)
@@ -90,10 +117,12 @@ def mission_schema() -> dict:
         defs["SubtreeSpec"]["properties"]["tree"] = _NODE
     include = _model(IncludeFile, defs)
     defs["IncludeFile"] = include
-    return {
+    out = {
         "$schema": DRAFT,
-        "$id": "https://shelterbot.dev/schema/mission.json",
-        "title": "shelterbot mission file",
-        "anyOf": [{"$ref": "#/$defs/MissionFile"}, {"$ref": "#/$defs/IncludeFile"}],
+        "$id": f"https://shelterbot.dev/schema/{'include' if include_file else 'mission'}.json",
+        "title": "shelterbot include file" if include_file else "shelterbot mission file",
+        "$ref": "#/$defs/IncludeFile" if include_file else "#/$defs/MissionFile",
         "$defs": {**defs, "MissionFile": top},
     }
+    _units_into_descriptions(out)
+    return out

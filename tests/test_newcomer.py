@@ -196,3 +196,52 @@ def test_the_dot_render_labels_nodes_as_the_mission_names_them(tmp_path):
     walk(mission.tree)
     assert labels == expected  # no py_trees suffixes (log*, sequence*****), no glyph a PNG font lacks
     assert not any(re.search(r"\*+$", t) or "Ⓜ" in t for t in labels)
+
+
+_KEYWORDS = set(
+    "$schema $id $ref $defs $anchor $dynamicRef $dynamicAnchor $vocabulary $comment title description default "
+    "examples deprecated readOnly writeOnly type enum const multipleOf maximum exclusiveMaximum minimum "
+    "exclusiveMinimum maxLength minLength pattern maxItems minItems uniqueItems maxContains minContains "
+    "maxProperties minProperties required dependentRequired properties patternProperties additionalProperties "
+    "propertyNames items prefixItems contains unevaluatedItems unevaluatedProperties allOf anyOf oneOf not if "
+    "then else dependentSchemas format contentEncoding contentMediaType contentSchema".split()
+)
+
+
+def _unknown_keywords(node, names=False, found=None) -> set:
+    """Keys used where a JSON Schema keyword belongs that draft 2020-12 does not define (ajv's strict mode)."""
+    found = set() if found is None else found
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if not names and key not in _KEYWORDS:
+                found.add(key)
+            if not names and key in ("default", "examples", "const", "enum"):
+                continue  # values, not schemas
+            _unknown_keywords(value, not names and key in ("properties", "$defs", "patternProperties"), found)
+    elif isinstance(node, list):
+        for value in node:
+            _unknown_keywords(value, False, found)
+    return found
+
+
+def test_the_schema_in_an_editor_offers_a_missions_fields_and_titles_each_node_kind(tmp_path):
+    import json
+
+    import jsonschema
+    import yaml
+
+    out = tmp_path / "mission.schema.json"
+    result = runner.invoke(app, ["schema", "-o", str(out), "--modeline"])
+    assert result.exit_code == 0 and f"# yaml-language-server: $schema={out.resolve()}" in result.stdout
+    schema = json.loads(out.read_text())
+    root = schema["$defs"][schema["$ref"].split("/")[-1]]  # what an empty file completes from
+    assert {"mission", "tree", "robot", "round", "params", "fallback"} <= set(root["properties"])
+    titles = [v["title"] for v in schema["$defs"]["Node"]["oneOf"] if "title" in v]
+    assert len(titles) == len(set(titles)) >= 40 and {"sequence", "ApproachBlock", "wait"} <= set(titles)
+    assert _unknown_keywords(schema) == set()  # ajv's strict mode compiles it
+    include = json.loads(runner.invoke(app, ["schema", "--include"]).stdout)
+    assert _unknown_keywords(include) == set()
+    shared = yaml.safe_load((ROOT / "missions" / "shared" / "collect.yaml").read_text())
+    assert not list(jsonschema.Draft202012Validator(include).iter_errors(shared))
+    primary = yaml.safe_load((ROOT / "missions" / "primary.yaml").read_text())
+    assert not list(jsonschema.Draft202012Validator(schema).iter_errors(primary))

@@ -11,6 +11,7 @@ from rich.table import Table
 
 from ..common.errors import COMMAND_LINE, UserError, format_diagnostics
 from .cli_support import (
+    ForceOption,
     Format,
     SetOption,
     err,
@@ -113,16 +114,33 @@ def _range_text(bounds: dict) -> str:
 
 def schema(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="write the schema here")] = None,
+    include_file: Annotated[
+        bool, typer.Option("--include", help="the schema of files missions include, not of missions")
+    ] = False,
+    modeline: Annotated[
+        bool, typer.Option("--modeline", help="with -o: print the line a YAML file carries to use it")
+    ] = False,
+    force: ForceOption = False,
 ) -> None:
-    """Print (or write) the JSON Schema of mission files, for editors' YAML plugins."""
+    """Print (or write) the JSON Schema of mission files (or with --include, of included files), for
+    editors' YAML plugins: yaml-language-server reads `# yaml-language-server: $schema=FILE`."""
     from ..engine.schema import mission_schema
+    from .outputs import claim_output, write_atomically
 
-    text = json.dumps(mission_schema(), indent=2)
+    text = json.dumps(mission_schema(include_file), indent=2) + "\n"
     if output is None:
-        print(text)
-    else:
-        output.write_text(text + "\n", encoding="utf-8")
-        err.print(f"wrote {output}", highlight=False)
+        if modeline:
+            raise typer.BadParameter("--modeline needs -o FILE: the line points to that file", param_hint="--modeline")
+        print(text, end="")
+        return
+    try:
+        claim_output(output, "-o", [], force)
+    except UserError as exc:
+        raise fail(exc) from None
+    write_atomically(output, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    err.print(f"wrote {output}", highlight=False)
+    if modeline:
+        print(f"# yaml-language-server: $schema={output.resolve()}")
 
 
 def render(
