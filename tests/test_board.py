@@ -324,9 +324,15 @@ def test_teleop_drives_the_emulated_board_from_keys_typed_in_a_terminal(emulator
     import select
 
     board = emulator("--seed", "1")
+    board.wait_for("truth")
+    _, x, y, theta = board.truths()[0]  # the operator says where the robot stands
     master, slave = pty.openpty()
     proc = subprocess.Popen(
-        [*CLI, "teleop", "--hal", f"serial:{board.path}"], stdin=slave, stdout=slave, stderr=slave, close_fds=True
+        [*CLI, "teleop", "--hal", f"serial:{board.path}", "--start", f"{x},{y},{theta}"],
+        stdin=slave,
+        stdout=slave,
+        stderr=slave,
+        close_fds=True,
     )
     os.close(slave)
     out = b""
@@ -348,6 +354,9 @@ def test_teleop_drives_the_emulated_board_from_keys_typed_in_a_terminal(emulator
         pump(3)
         os.write(master, b" ")
         pump(0.5)
+        stopped_at = len(out)
+        pump(2.0)
+        standing = out[stopped_at:].decode(errors="replace").count(" stop ")
         os.write(master, b"q")
         pump(5, until=b"teleop: stopped")
         assert proc.wait(timeout=10) == 0
@@ -364,5 +373,7 @@ def test_teleop_drives_the_emulated_board_from_keys_typed_in_a_terminal(emulator
     assert math.hypot(x1 - x0, y1 - y0) > 0.2  # it drove on the keys, and the odometry saw it
     px, py = float(steps[-1][3]), float(steps[-1][4])
     assert math.hypot(px - x1, py - y1) < 0.3  # and the filter kept up
+    assert math.hypot(float(steps[0][1]) - x, float(steps[0][2]) - y) < 0.05  # from where it was told it stood
+    assert standing <= 4  # standing still for 2 s: a line or two, not twenty
     board.wait_for("stop: every actuator stopped")
     assert any(" pwm " in ln and not ln.endswith("pwm 0 0") for ln in board.lines)

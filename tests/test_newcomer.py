@@ -245,3 +245,23 @@ def test_the_schema_in_an_editor_offers_a_missions_fields_and_titles_each_node_k
     assert not list(jsonschema.Draft202012Validator(include).iter_errors(shared))
     primary = yaml.safe_load((ROOT / "missions" / "primary.yaml").read_text())
     assert not list(jsonschema.Draft202012Validator(schema).iter_errors(primary))
+
+
+def test_teleop_on_a_robot_whose_pose_is_not_given_does_not_assume_the_maps_start():
+    from shelterbot.hal.profiles import load_profile
+    from shelterbot.hal.sim import make_sim_hal
+    from shelterbot.maps.io import load_map
+    from shelterbot.tools.teleop import Teleop
+
+    arena, _ = load_map(None)
+    profile = load_profile("rss2015")
+    hal = make_sim_hal(arena, profile, seed=1)
+    try:
+        unknown = Teleop(hal, profile, arena.prior(), seed=1)
+        _pose, cov = unknown.filter.estimate()
+        assert unknown.odometry == [0.0, 0.0, 0.0]  # counted from where it stands
+        assert cov[0][0] + cov[1][1] > 0.5  # the estimate spread over the map, not a guess at its start
+        told = Teleop(hal, profile, arena.prior(), seed=1, start=(2.77, 0.84, 1.0))
+        assert told.odometry == [2.77, 0.84, 1.0]
+    finally:
+        hal.close()

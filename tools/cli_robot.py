@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import signal
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from ..common.errors import UserError
+from ..common.errors import COMMAND_LINE, UserError
 from .cli_support import ForceOption, fail, make_backend
 
 
@@ -126,9 +127,16 @@ def teleop(
     map_file: Annotated[Path | None, typer.Option("--map", help="the prior map (default: the bundled one)")] = None,
     robot: Annotated[str, typer.Option(help="robot profile: a bundled name or a file")] = "rss2015",
     seed: Annotated[int, typer.Option(help="seed of the filter (and of the simulated world)")] = 0,
+    start: Annotated[
+        str | None,
+        typer.Option(
+            help="where the robot stands: X,Y,THETA (m, m, rad); default: the map's start in the sim, "
+            "unknown on a real robot (localized over the whole map)"
+        ),
+    ] = None,
 ) -> None:
     """Drive from the keyboard: w/s forward/back, a/d turn, space stop, +/- speed, q quit. Prints the
-    odometry and the localization pose at every step."""
+    odometry and the localization pose while driving (and when the estimate moves)."""
     from ..hal.profiles import load_profile
     from ..maps.io import load_map
     from . import teleop as teleop_tool
@@ -136,13 +144,28 @@ def teleop(
     try:
         arena, _ = load_map(map_file)
         profile = load_profile(robot)
+        pose = _pose_option(start) if start else None
+        if pose is None and hal == "sim":
+            pose = (arena.start.x, arena.start.y, arena.start.theta)  # the simulated robot starts there
         backend = make_backend(hal, profile, map_file, seed, realtime=True)
     except UserError as exc:
         raise fail(exc) from None
     try:
-        teleop_tool.main(backend, profile, arena.prior(), seed)
+        teleop_tool.main(backend, profile, arena.prior(), seed, start=pose)
     finally:
         backend.close()
+
+
+def _pose_option(text: str) -> tuple[float, float, float]:
+    try:
+        x, y, theta = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UserError.single(
+            COMMAND_LINE, "bad-option", f"--start {text!r}: not X,Y,THETA", "e.g. --start 2.77,0.84,1.57"
+        ) from None
+    if not all(math.isfinite(v) for v in (x, y, theta)):
+        raise UserError.single(COMMAND_LINE, "bad-option", f"--start {text!r}: give finite numbers")
+    return x, y, theta
 
 
 calibrate_app = typer.Typer(

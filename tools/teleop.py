@@ -1,10 +1,13 @@
 """`shelterbot teleop`: drive the robot from the keyboard in a terminal.
 
 Keys: `w` forward, `s` back, `a` turn left, `d` turn right, space stop, `+`/`-` faster/slower,
-`q` quit. At every step (10 a second) it prints one line: the command, the odometry from the
-encoders, and the particle filter's pose on the prior map (sonars, and the depth fiducials when
-there is a camera with depth), so an operator sees at once whether the filter keeps up. On `q`,
-Ctrl-C or the end of input every actuator stops and the terminal is given back as it was.
+`q` quit. While it moves it prints a line at every step (10 a second): the command, the odometry
+from the encoders, and the particle filter's pose on the prior map (sonars, and the depth fiducials
+when there is a camera with depth), so an operator sees at once whether the filter keeps up; while
+it stands still, only when the estimate moves or every few seconds. The pose starts where the
+operator says (`--start`); without it, the simulated robot starts at the map's start and a real one
+is localized over the whole map, its odometry counted from where it stands. On `q`, Ctrl-C or the
+end of input every actuator stops and the terminal is given back as it was.
 """
 
 from __future__ import annotations
@@ -31,16 +34,30 @@ KEYS = {"w": (1, 0), "s": (-1, 0), "a": (0, 1), "d": (0, -1), " ": (0, 0)}
 class Teleop:
     """The driving loop, apart from the terminal (so it can be tested with any input)."""
 
-    def __init__(self, hal: Any, profile: Any, prior_map: Any, seed: int = 0, speed: float = 0.2, turn: float = 0.8):
+    def __init__(
+        self,
+        hal: Any,
+        profile: Any,
+        prior_map: Any,
+        seed: int = 0,
+        speed: float = 0.2,
+        turn: float = 0.8,
+        start: tuple[float, float, float] | None = None,
+    ):
+        """`start` is where the robot stands on the map; None: unknown, localized over the whole map."""
         self.hal = hal
         self.profile = profile
         self.speed = speed
         self.turn = turn
         self.command = (0, 0)
-        self.odometry = [prior_map.start.x, prior_map.start.y, prior_map.start.theta]
         grid = OccupancyGrid.from_map(prior_map, include_hidden=False)
         self.filter = ParticleFilter(grid, LocalizationParams(particles=500), np.random.default_rng(seed))
-        self.filter.reset_at(tuple(self.odometry))
+        if start is None:
+            self.odometry = [0.0, 0.0, 0.0]  # from where it stands
+            self.filter.reset_uniform()
+        else:
+            self.odometry = list(start)
+            self.filter.reset_at(tuple(start))
         self._last = None
 
     def key(self, key: str) -> bool:
@@ -84,6 +101,29 @@ class Teleop:
         self.hal.stop_all()
 
 
+QUIET_MOVE_M, QUIET_TURN_RAD, QUIET_S = 0.02, math.radians(2), 5.0
+
+
+class _Quiet:
+    """Whether a status line is worth printing: always while driving; standing still, when the
+    estimate moved or after QUIET_S seconds."""
+
+    def __init__(self) -> None:
+        self.pose: np.ndarray | None = None
+        self.t = -math.inf
+
+    def worth(self, teleop: Teleop, t: float) -> bool:
+        pose, _ = teleop.filter.estimate()
+        moved = self.pose is None or (
+            math.hypot(*(pose[:2] - self.pose[:2])) > QUIET_MOVE_M
+            or abs(math.remainder(pose[2] - self.pose[2], math.tau)) > QUIET_TURN_RAD
+        )
+        if teleop.command != (0, 0) or moved or t - self.t >= QUIET_S:
+            self.pose, self.t = pose.copy(), t
+            return True
+        return False
+
+
 def run_terminal(teleop: Teleop, stdin: TextIO, write: Callable[[str], None], rate_hz: float = 10.0) -> None:
     """Read keys from `stdin` (unbuffered where it is a terminal), step at `rate_hz`, print lines."""
     fd = stdin.fileno()
@@ -96,6 +136,7 @@ def run_terminal(teleop: Teleop, stdin: TextIO, write: Callable[[str], None], ra
         period = 1 / rate_hz
         next_step = clock.now()
         going = True
+        quiet = _Quiet()
         while going:
             while select.select([fd], [], [], 0)[0]:  # the keys pressed since the last step
                 data = os.read(fd, 64).decode(errors="ignore")
@@ -107,7 +148,9 @@ def run_terminal(teleop: Teleop, stdin: TextIO, write: Callable[[str], None], ra
                     break
             if not going:
                 break
-            write(teleop.step())
+            line = teleop.step()
+            if quiet.worth(teleop, clock.now()):
+                write(line)
             next_step += period
             clock.sleep_until(next_step)  # the HAL's clock: real time on the robot, paced in the sim
     finally:
@@ -117,8 +160,10 @@ def run_terminal(teleop: Teleop, stdin: TextIO, write: Callable[[str], None], ra
         write("teleop: stopped")
 
 
-def main(hal: Any, profile: Any, prior_map: Any, seed: int = 0) -> None:
-    teleop = Teleop(hal, profile, prior_map, seed)
+def main(
+    hal: Any, profile: Any, prior_map: Any, seed: int = 0, start: tuple[float, float, float] | None = None
+) -> None:
+    teleop = Teleop(hal, profile, prior_map, seed, start=start)
 
     def write(line: str) -> None:
         sys.stdout.write(line + "\n")  # a terminal in cbreak mode still turns \n into \r\n
