@@ -265,3 +265,36 @@ def test_teleop_on_a_robot_whose_pose_is_not_given_does_not_assume_the_maps_star
         assert told.odometry == [2.77, 0.84, 1.0]
     finally:
         hal.close()
+
+
+def _in_a_terminal(*args: str) -> tuple[int, str]:
+    """Run a shelterbot command with a pseudo-terminal as its stdout and stderr, as a user's shell."""
+    import os
+    import pty
+    import select
+    import time
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([*CLI, *args], stdin=slave, stdout=slave, stderr=slave, close_fds=True)
+    os.close(slave)
+    out, end = b"", time.monotonic() + 120
+    while time.monotonic() < end:
+        if select.select([master], [], [], 0.1)[0]:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                break
+            if not chunk:
+                break
+            out += chunk
+        elif proc.poll() is not None:
+            break
+    os.close(master)
+    return proc.wait(timeout=30), out.decode(errors="replace")
+
+
+def test_a_round_in_a_terminal_shows_its_progress_and_json_does_not():
+    code, shown = _in_a_terminal("sim", "--duration", "10", "--no-trace", "-q")
+    assert code in (0, 1) and "/ 10 s · blocks 0 · towers 0" in shown and "wall left" in shown
+    code, shown = _in_a_terminal("sim", "--duration", "10", "--no-trace", "-q", "--json")
+    assert code in (0, 1) and "wall left" not in shown and '"outcome"' in shown

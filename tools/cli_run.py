@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import shlex
@@ -242,20 +243,27 @@ def execute(o: RunOptions) -> None:
         if o.live is not None:
             live = LiveServer(parse_address(o.live))
             err.print(f"live: {live.address.url()} (Foxglove, or `shelterbot trace view --live`)", highlight=False)
-        summary, result = play_round(
-            loaded,
-            backend,
-            o.seed,
-            map_label,
-            o.duration,
-            o.rate,
-            trace_path,
-            o.hal,
-            prior_map=prior,
-            record_frames=o.record_frames,
-            live=live,
-            watcher=watcher,
-        )
+        progress = None
+        if err.is_terminal and not o.as_json:
+            from .run_progress import RoundProgress
+
+            progress = RoundProgress(err, o.duration if o.duration is not None else loaded.round.duration_s)
+        with progress if progress is not None else contextlib.nullcontext():
+            summary, result = play_round(
+                loaded,
+                backend,
+                o.seed,
+                map_label,
+                o.duration,
+                o.rate,
+                trace_path,
+                o.hal,
+                prior_map=prior,
+                record_frames=o.record_frames,
+                live=live,
+                watcher=watcher,
+                observer=progress.tick if progress is not None else None,
+            )
     except UserError as exc:
         raise fail(exc) from None
     finally:

@@ -49,12 +49,14 @@ def play_round(
     record_frames: bool = False,
     live: Any = None,
     watcher: Any = None,
+    observer: Any = None,
 ) -> tuple[dict[str, Any], Any]:
     """Run `loaded` (a loaded mission) on `backend` to its end; return (summary, engine result).
 
     The prior map is the simulated arena's when there is one, else `prior_map` (the real robot's).
     With `live` (a LiveServer) the trace's channels are also served while the round runs; with
-    `watcher` (a reload.MissionWatcher) saved edits of the mission replace its tree between ticks."""
+    `watcher` (a reload.MissionWatcher) saved edits of the mission replace its tree between ticks;
+    `observer(engine)` is called after every tick (the progress line)."""
     from ..engine.runner import Engine
     from ..engine.trace import Trace
     from ..hal.recording import HalRecorder
@@ -79,6 +81,8 @@ def play_round(
             errors.append((pose[0] - x) ** 2 + (pose[1] - y) ** 2)
             if truth is not None:
                 truth.estimate(world.time, pose)
+        if observer is not None:
+            observer(engine)
 
     engine = Engine(
         loaded,
