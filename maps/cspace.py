@@ -8,9 +8,9 @@ import itertools
 import math
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 
+from ..common.lazy_jit import lazy_njit
 from .grid import OccupancyGrid
 
 Pose = tuple[float, float, float]
@@ -143,7 +143,7 @@ class CSpace:
         return self.__dict__["_bare"]
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # pragma: no cover - compiled
     rows, cols = dist.shape
     j = min(max(int((x - x0) * inv), 0), cols - 1)
@@ -164,7 +164,7 @@ def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # p
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _bfs(valid, start_cell, start_dir, goal_cell, parent):  # pragma: no cover - compiled
     """BFS over states (cell, heading): drive one cell on along the heading, or turn 45 degrees on the
     spot. valid[k, i, j]: the footprint fits at heading k * 11.25 degrees (mod 90) in cell (i, j)."""
@@ -211,7 +211,7 @@ def _bfs(valid, start_cell, start_dir, goal_cell, parent):  # pragma: no cover -
     return -1
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _validity_grid(dist, occ, x0, y0, inv, ox, oy, inner, outer, gx0, gy0, r, rows, cols, theta):  # pragma: no cover
     out = np.zeros((rows, cols), np.bool_)
     for i in range(rows):

@@ -8,6 +8,7 @@ all rays at once; hits are accurate to about one cell.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -101,12 +102,13 @@ class OccupancyGrid:
 
         All arguments broadcast; the result has their common shape (float32). Compiled with numba
         when it is installed (the default); the vectorised numpy version below otherwise."""
-        if _cast_kernel is not None:
+        kernel = _cast_kernel()
+        if kernel is not None:
             x, y, angle = np.broadcast_arrays(
                 np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
             )
             out = np.empty(x.size, np.float32)
-            _cast_kernel(
+            kernel(
                 np.ascontiguousarray(x).ravel(),
                 np.ascontiguousarray(y).ravel(),
                 np.ascontiguousarray(angle).ravel(),
@@ -168,7 +170,8 @@ class OccupancyGrid:
         return np.minimum(t * np.float32(self.resolution), np.float32(max_range)).reshape(shape)
 
 
-def _make_kernel():
+@functools.cache
+def _cast_kernel():  # compiled on first use: importing this module does not import numba
     """Sphere tracing compiled by numba: the same steps as `cast_numpy`, one ray at a time."""
     try:
         import numba
@@ -197,6 +200,3 @@ def _make_kernel():
             out[k] = min(t, limit) / inv
 
     return kernel
-
-
-_cast_kernel = _make_kernel()

@@ -4,6 +4,8 @@ occupancy grid's `cast`, which costs less per ray once there are thousands of th
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .model import ArenaMap
@@ -32,9 +34,10 @@ class SegmentSet:
         """Distance along each ray to the nearest wall edge, at most `max_range`; inputs broadcast.
         Compiled with numba (the vectorised numpy solve below when numba is missing)."""
         x, y, angle = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(angle, float))
-        if _segment_cast is not None:
+        kernel = _segment_cast()
+        if kernel is not None:
             out = np.empty(x.size)
-            _segment_cast(
+            kernel(
                 np.ascontiguousarray(x).ravel(),
                 np.ascontiguousarray(y).ravel(),
                 np.ascontiguousarray(angle).ravel(),
@@ -61,7 +64,8 @@ class SegmentSet:
         return np.minimum(t, max_range).reshape(shape)
 
 
-def _make_kernel():
+@functools.cache
+def _segment_cast():  # compiled on first use: importing this module does not import numba
     try:
         import numba
     except ImportError:  # numba is a dependency; the numpy solve still works without it
@@ -87,6 +91,3 @@ def _make_kernel():
             out[r] = best
 
     return kernel
-
-
-_segment_cast = _make_kernel()

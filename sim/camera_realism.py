@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+
+from ..common.lazy_jit import lazy_njit
 
 TAPE_RGB = [(40, 80, 200), (215, 190, 40), (140, 70, 160), (200, 60, 50)]  # blue, yellow, purple, red tape
 WOOD_RGB = [(170, 140, 110), (150, 125, 100), (185, 160, 125)]  # wood, cardboard: S 80-90, as measured
@@ -63,14 +64,14 @@ def make_clutter(arena, rng: np.random.Generator, realism: float) -> Clutter:
     return Clutter(tapes, patches, wall, cast)
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _hash(i, j):  # pragma: no cover - compiled
     h = (i * 73856093) ^ (j * 19349663)
     h = (h ^ (h >> 13)) * 1274126177
     return ((h ^ (h >> 16)) & 0xFFFF) / 65535.0
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def texture_pass(
     rgb, depth, wx, wy, dz, cx, cy, cz, wall_h, realism, tapes, patches, wall, stripe
 ):  # pragma: no cover - compiled
@@ -121,7 +122,7 @@ def texture_pass(
                             rgb[i, j, c] = w[5 + c]
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def light_pass(rgb, gains, gradient_u, gradient_v, vignette, blur_px):  # pragma: no cover - compiled
     """Per-channel gains (cast and exposure), a light gradient across the frame, vignetting, and a
     horizontal motion blur `blur_px` wide, in place on the float image before noise."""

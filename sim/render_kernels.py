@@ -3,11 +3,12 @@ a dozen whole-image numpy operations (the renderer was most of the simulator's t
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from ..common.lazy_jit import lazy_njit
 
-@numba.njit(cache=True, nogil=True)
+
+@lazy_njit(cache=True, nogil=True)
 def base_pass(fan_d, fan_shade, fan_map, hnorm, dz, s_floor, cz, wall_h, palette, rgb, depth):  # pragma: no cover
     """Walls (from the fan of wall distances, interpolated per pixel), floor and background."""
     rows, cols = hnorm.shape
@@ -37,7 +38,7 @@ def base_pass(fan_d, fan_shade, fan_map, hnorm, dz, s_floor, cz, wall_h, palette
                 depth[i, j] = np.inf
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def finish_pass(
     rgb, depth, gain, rgb_noise, depth_noise, offset, depth_coef, depth_min, depth_max, image, out_depth
 ):  # pragma: no cover

@@ -138,3 +138,20 @@ def test_on_a_wall_clock_every_leaf_of_a_tick_gets_the_same_camera_frame():
     assert ctx.read("camera") == first == "frame" and camera.reads == 1
     ctx.tick = 8
     assert ctx.read("camera") is None and camera.reads == 2
+
+
+def test_checking_a_mission_imports_no_compiler_and_no_scientific_stack():
+    """`validate` loads every leaf module: none may import numba, scipy, filterpy, OMPL or matplotlib
+    at import time (their kernels and solvers load on first use), so the command starts fast."""
+    import subprocess
+    import sys
+
+    heavy = ("numba", "scipy", "filterpy", "ompl", "matplotlib")
+    code = (
+        "import sys; from shelterbot.engine.loader import load_mission; "
+        f"load_mission({str(ROOT / 'missions' / 'primary.yaml')!r}); "
+        f"print(','.join(m for m in {heavy!r} if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == ""

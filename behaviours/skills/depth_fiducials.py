@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from ...common.lazy_jit import lazy_njit
 from ...hal.camera_model import horizon_row, pixel_rays
 from ...hal.profiles import CameraSpec
 
@@ -42,7 +42,7 @@ def extract_fiducials(
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _interval_medians(depth, horizontal, bearing, edges):  # pragma: no cover - compiled
     """Per interval of one image row: the median bearing and ground range of the valid depth pixels
     (an interval with fewer than a third of its pixels valid, or fewer than two, has none)."""

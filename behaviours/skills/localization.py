@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from filterpy.monte_carlo import systematic_resample
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...maps.grid import OccupancyGrid
@@ -127,6 +126,8 @@ def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndar
     """filterpy's systematic resampler, made repeatable: it draws its one offset from numpy's global
     random state, so that state is set from the run's generator first (nothing else here uses it).
     Without a generator (a draw only for display) a fixed seed is used, so display never changes a run."""
+    from filterpy.monte_carlo import systematic_resample  # imported on first use: it pulls in scipy
+
     np.random.seed(int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345)
     return systematic_resample(weights)
 

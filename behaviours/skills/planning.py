@@ -13,10 +13,10 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from ...common.lazy_jit import lazy_njit
 from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C-space)
     TOWER_GAP_M,
     CSpace,
@@ -305,7 +305,7 @@ def construction_site(cspace: CSpace, map_sites: list[tuple[float, float]]) -> t
     return float(x), float(y)
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(cache=True, nogil=True)
 def _dijkstra(free, si, sj, gi, gj, resolution):  # pragma: no cover - compiled
     rows, cols = free.shape
     best = np.full(rows * cols, np.inf)
