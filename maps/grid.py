@@ -97,15 +97,19 @@ class OccupancyGrid:
     def is_free(self, x, y, margin: float = 0.0) -> np.ndarray:
         return self.clearance(x, y) > margin
 
-    def cast(self, x, y, angle, max_range: float) -> np.ndarray:
-        """Distances from points (x, y) along headings `angle` to the first wall, at most `max_range`.
+    def cast(self, x, y, angle, max_range) -> np.ndarray:
+        """Distances from points (x, y) along headings `angle` to the first wall, at most `max_range`
+        (a number, or one per ray: a ray stops there).
 
         All arguments broadcast; the result has their common shape (float32). Compiled with numba
         when it is installed (the default); the vectorised numpy version below otherwise."""
         kernel = _cast_kernel()
         if kernel is not None:
-            x, y, angle = np.broadcast_arrays(
-                np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
+            x, y, angle, limits = np.broadcast_arrays(
+                np.asarray(x, np.float32),
+                np.asarray(y, np.float32),
+                np.asarray(angle, np.float32),
+                np.asarray(max_range, np.float32),
             )
             out = np.empty(x.size, np.float32)
             kernel(
@@ -116,16 +120,19 @@ class OccupancyGrid:
                 np.float32(self.x0),
                 np.float32(self.y0),
                 np.float32(1.0 / self.resolution),
-                np.float32(max_range),
+                np.ascontiguousarray(limits).ravel(),
                 out,
             )
             return out.reshape(x.shape)
         return self.cast_numpy(x, y, angle, max_range)
 
-    def cast_numpy(self, x, y, angle, max_range: float) -> np.ndarray:
+    def cast_numpy(self, x, y, angle, max_range) -> np.ndarray:
         """The same cast in plain numpy (vectorised sphere tracing plus a dense march)."""
-        x, y, angle = np.broadcast_arrays(
-            np.asarray(x, np.float32), np.asarray(y, np.float32), np.asarray(angle, np.float32)
+        x, y, angle, reach = np.broadcast_arrays(
+            np.asarray(x, np.float32),
+            np.asarray(y, np.float32),
+            np.asarray(angle, np.float32),
+            np.asarray(max_range, np.float32),
         )
         shape = x.shape
         rows, cols = self.occupied.shape
@@ -136,10 +143,10 @@ class OccupancyGrid:
         dx = np.cos(angle.ravel()).astype(np.float32)
         dy = np.sin(angle.ravel()).astype(np.float32)
         t = np.zeros(px.shape, np.float32)
-        limit = np.float32(max_range * inv)
+        limits = (reach.ravel() * inv).astype(np.float32)
         step_field = self._step * inv
         active = np.arange(px.size)
-        ax, ay, adx, ady, at = px, py, dx, dy, t.copy()
+        ax, ay, adx, ady, at, limit = px, py, dx, dy, t.copy(), limits
         for iteration in range(SPHERE_STEPS):
             j = (ax + at * adx).astype(np.int32)
             i = (ay + at * ady).astype(np.int32)
@@ -151,23 +158,23 @@ class OccupancyGrid:
                 going = (step > 0) & (at < limit)
                 if not going.all():
                     t[active[~going]] = at[~going]
-                    active, ax, ay, adx, ady, at = (a[going] for a in (active, ax, ay, adx, ady, at))
+                    active, ax, ay, adx, ady, at, limit = (a[going] for a in (active, ax, ay, adx, ady, at, limit))
                     if active.size == 0:
                         break
         if active.size:
             # The few rays still going graze along walls, where sphere steps are tiny: finish them
             # with one dense march of half-cell samples, all of them at once.
-            samples = np.arange(0, float(limit) + 1, 0.5, dtype=np.float32)
+            samples = np.arange(0, float(limit.max()) + 1, 0.5, dtype=np.float32)
             occupied = self.occupied.ravel()
             for chunk in range(0, active.size, 256):
                 sl = slice(chunk, chunk + 256)
                 tt = at[sl, None] + samples[None, :]
                 j = np.clip((ax[sl, None] + tt * adx[sl, None]).astype(np.int32), 0, cols - 1)
                 i = np.clip((ay[sl, None] + tt * ady[sl, None]).astype(np.int32), 0, rows - 1)
-                hit = occupied[i * cols + j] | (tt >= limit)
+                hit = occupied[i * cols + j] | (tt >= limit[sl, None])
                 first = hit.argmax(axis=1)
                 t[active[sl]] = tt[np.arange(tt.shape[0]), first]
-        return np.minimum(t * np.float32(self.resolution), np.float32(max_range)).reshape(shape)
+        return np.minimum(t * np.float32(self.resolution), reach.ravel()).reshape(shape)
 
 
 @functools.cache
@@ -179,10 +186,10 @@ def _cast_kernel():  # compiled on first use: importing this module does not imp
         return None
 
     @numba.njit(cache=True, nogil=True, parallel=True)
-    def kernel(xs, ys, angles, step, x0, y0, inv, max_range, out):  # pragma: no cover - compiled
+    def kernel(xs, ys, angles, step, x0, y0, inv, max_ranges, out):  # pragma: no cover - compiled
         rows, cols = step.shape
-        limit = max_range * inv
         for k in numba.prange(xs.size):
+            limit = max_ranges[k] * inv
             px = (xs[k] - x0) * inv
             py = (ys[k] - y0) * inv
             dx = np.cos(angles[k])

@@ -122,6 +122,9 @@ class UpdateResult:
     relocalized: bool = False  # a global check found the robot elsewhere and moved the particles there
 
 
+CAST_MARGIN_M = 0.01  # a ray goes this much past the capped deviation, far above float32 rounding
+
+
 def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
     """filterpy's systematic resampler, made repeatable: it draws its one offset from numpy's global
     random state, so that state is set from the run's generator first (nothing else here uses it).
@@ -260,26 +263,30 @@ class ParticleFilter:
             best = miss if best is None else np.minimum(best, miss)
         return best
 
-    def _expected(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
+    def _expected(self, particles: np.ndarray, beams: Beams, beyond: float | None = None) -> np.ndarray:
         """Expected ranges, ray-cast in the robot's map; a cone's is the nearest of its centre and
-        its two edges (cast only for the beams that have a cone)."""
+        its two edges (cast only for the beams that have a cone). With `beyond`, a ray stops that far
+        past its beam's reading: the caller caps deviations below that, so further is the same."""
         c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
         ox = particles[:, 0:1] + c * beams.x - s * beams.y
         oy = particles[:, 1:2] + s * beams.x + c * beams.y
         heading = particles[:, 2:3] + beams.angle
-        reach = float(beams.max_range.max())
+        reach = np.full(len(beams), float(beams.max_range.max()))
+        if beyond is not None:
+            reach = np.minimum(reach, beams.range + beyond)
         ranges = self.grid.cast(ox, oy, heading, reach)
         cone = np.nonzero(beams.spread > 0)[0]
         if cone.size:
             for k in (-1.0, 1.0):
-                edge = self.grid.cast(ox[:, cone], oy[:, cone], heading[:, cone] + k * beams.spread[cone], reach)
+                edge = self.grid.cast(ox[:, cone], oy[:, cone], heading[:, cone] + k * beams.spread[cone], reach[cone])
                 ranges[:, cone] = np.minimum(ranges[:, cone], edge)
         return ranges
 
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
         p = self.params
         if p.model == "document":
-            dev = np.minimum(np.abs(self._expected(particles, beams) - beams.range), p.max_deviation_m)
+            expected = self._expected(particles, beams, beyond=p.max_deviation_m + CAST_MARGIN_M)
+            dev = np.minimum(np.abs(expected - beams.range), p.max_deviation_m)
             sq = (dev**2).sum(axis=1)  # capped: one reading off an unmapped wall must not outvote the rest
             return -p.alpha * np.log(sq + 1e-4)
         miss = self._endpoint_miss(particles, beams)
