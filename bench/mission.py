@@ -29,13 +29,13 @@ import numpy as np
 
 from shelterbot.behaviours.skills.planning import CSpace, grid_optimal_length
 from shelterbot.hal.profiles import load_profile
-from shelterbot.maps.generate import generate_arena
+from shelterbot.maps.families import FAMILIES, generate
 from shelterbot.maps.grid import OccupancyGrid
 from shelterbot.maps.io import load_map
 from shelterbot.tools.batch import make_jobs, per_mission, run_local, wilson
 
 LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
-CHALLENGE_MAPS = ["challenge_2012.txt", "construction_map_2011.txt", "construction_map_2012.txt"]
+CHALLENGE_MAPS = ["challenge_2012.txt", "challenge_2015.txt", "construction_map_2011.txt", "construction_map_2012.txt"]
 PROFILE = load_profile("rss2015")
 PICKUP_S = 6.0  # grasp, lift, drop in the funnel, flipper delay: measured in traces (GraspBlock to SwitchFlipper)
 REACH_M = 0.3  # the base stops this short of a block to pick it up
@@ -66,22 +66,48 @@ def oracle_seconds(arena) -> float | None:
     return best / PROFILE.drive.speed_limit + 6 * PICKUP_S
 
 
+def _per_family(rows: list[dict], labels: dict[str, str], oracle: dict[str, float]) -> dict[str, dict]:
+    """Success rate (with its 95% interval), blocks and time/oracle per arena family."""
+    out = {}
+    for family in sorted({labels[r["map"]] for r in rows}):
+        mine = [r for r in rows if labels[r["map"]] == family]
+        wins = sum(1 for r in mine if r.get("success"))
+        lo, hi = wilson(wins, len(mine))
+        ratios = [r["tower_time_s"] / oracle[r["map"]] for r in mine if r.get("tower_time_s") and r["map"] in oracle]
+        out[family] = {
+            "rounds": len(mine),
+            "success_rate": round(wins / len(mine), 3),
+            "success_95ci": [round(lo, 3), round(hi, 3)],
+            "mean_blocks_collected": round(statistics.mean(r.get("blocks_collected") or 0 for r in mine), 2),
+            "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
+        }
+        print(
+            f"  {family:<15} {wins}/{len(mine)} ({lo:.0%}-{hi:.0%}), blocks {out[family]['mean_blocks_collected']}, "
+            f"time/oracle {out[family]['median_oracle_ratio']}"
+        )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one arena per mission, 5-minute rounds (under a minute)")
     parser.add_argument("--arenas", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1000, help="first arena seed (arenas unseen in tuning)")
     parser.add_argument("--missions", default="primary,fallback")
+    parser.add_argument(
+        "--families", default="classic", help=f"arena families, drawn in turn ({', '.join(FAMILIES)}, or all)"
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument(
         "--faults", default="camera_realism=1", help="sim settings of every round (default: the hard camera)"
     )
     args = parser.parse_args()
     missions = args.missions.split(",")
+    families = list(FAMILIES) if args.families == "all" else args.families.split(",")
     arenas = 1 if args.quick else args.arenas
     maps = [] if args.quick else [str(LEGACY / m) for m in CHALLENGE_MAPS if (LEGACY / m).exists()]
     duration = 300.0 if args.quick else None  # quick: half rounds, to check the bench runs, not for its figures
-    jobs = make_jobs(missions, arenas, args.seed, maps, duration, faults=args.faults or None)
+    jobs = make_jobs(missions, arenas, args.seed, maps, duration, faults=args.faults or None, families=families)
     t0 = time.perf_counter()
     done = [0]
 
@@ -98,10 +124,13 @@ def main() -> None:
     wall = time.perf_counter() - t0
     stats = per_mission(rows)
     oracle = {}
-    for k in range(arenas):
-        o = oracle_seconds(generate_arena(args.seed + k))
-        if o is not None:
-            oracle[f"generated:{args.seed + k}"] = o
+    labels = {}  # generated arena label -> its family
+    for job in jobs:
+        if job.map_file is None and job.map_label not in labels:
+            labels[job.map_label] = job.family
+            o = oracle_seconds(generate(job.family, job.arena_seed))
+            if o is not None:
+                oracle[job.map_label] = o
     for m in maps:
         o = oracle_seconds(load_map(Path(m))[0])
         if o is not None:
@@ -115,8 +144,8 @@ def main() -> None:
     }
     for mission, st in stats.items():
         mine = [r for r in rows if r["mission"] == mission]
-        generated = [r for r in mine if r["map"].startswith("generated:")]
-        legacy = [r for r in mine if not r["map"].startswith("generated:")]
+        generated = [r for r in mine if r["map"] in labels]
+        legacy = [r for r in mine if r["map"] not in labels]
         wins = sum(1 for r in generated if r.get("success"))
         lo, hi = wilson(wins, len(generated))
         ratios = [
@@ -134,6 +163,7 @@ def main() -> None:
             "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
             "mean_blocks_collected": st["mean_blocks_collected"],
             "errors": st["errors"],
+            "families": _per_family(generated, labels, oracle),
         }
         print(
             f"{mission}: {wins}/{len(generated)} generated arenas ({lo:.0%}-{hi:.0%}), legacy "

@@ -140,3 +140,44 @@ def test_compiled_and_numpy_casts_agree():
     angle = rng.uniform(-math.pi, math.pi, 5000)
     compiled, plain = grid.cast(x, y, angle, 6.0), grid.cast_numpy(x, y, angle, 6.0)
     assert np.percentile(np.abs(compiled - plain), 99) <= grid.resolution
+
+
+@pytest.mark.parametrize(
+    "family", ["classic", "s-corridor", "rooms", "pillars", "dead-ends", "corners", "block-at-start", "challenge-2015"]
+)
+def test_every_arena_family_gives_reachable_arenas_the_same_for_the_same_seed(family):
+    from shelterbot.maps.families import generate
+    from shelterbot.maps.generate import reach_report
+
+    for seed in (11, 12):
+        arena = generate(family, seed)
+        assert reach_report(arena) == [] and len(arena.blocks) >= 10 and arena.sites
+        assert arena == generate(family, seed)
+        if family not in ("classic", "block-at-start", "challenge-2015"):
+            assert 3.0 <= arena.bounds.width <= 6.0 and 3.0 <= arena.bounds.height <= 5.0
+
+
+def test_the_families_make_the_shapes_they_are_named_for():
+    from shelterbot.maps.families import generate
+
+    s = generate("s-corridor", 5)
+    bottom, top = sorted(s.obstacles, key=lambda p: min(y for _, y in p))
+    height = s.bounds.height
+    assert min(y for _, y in bottom) == 0.0 and max(y for _, y in bottom) > 0.55 * height  # from the bottom
+    assert max(y for _, y in top) == height and min(y for _, y in top) < 0.45 * height  # from the top
+    corners = generate("corners", 5)
+    b = corners.bounds
+    in_corner = [
+        k for k in corners.blocks
+        if 0.15 <= min(k.x - b.xmin, b.xmax - k.x) <= 0.2 and 0.15 <= min(k.y - b.ymin, b.ymax - k.y) <= 0.2
+    ]  # fmt: skip
+    assert len(in_corner) >= 2
+    at_start = generate("block-at-start", 5)
+    assert any(abs(k.x - at_start.start.x) < 1e-6 and abs(k.y - at_start.start.y) < 1e-6 for k in at_start.blocks)
+
+
+def test_map_generate_takes_a_family_and_refuses_an_unknown_one():
+    result = CliRunner().invoke(app, ["map", "generate", "--family", "rooms", "--seed", "2"])
+    assert result.exit_code == 0 and "name: rooms-2" in result.output
+    result = CliRunner().invoke(app, ["map", "generate", "--family", "room"])
+    assert result.exit_code == 2 and "did you mean 'rooms'" in result.output

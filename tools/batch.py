@@ -48,10 +48,13 @@ class Job:
     duration: float | None = None
     faults: str | None = None
     trace_dir: str | None = None
+    family: str = "classic"  # the generator family of a generated arena (maps/families.py)
 
     @property
     def map_label(self) -> str:
-        return self.map_file if self.map_file else f"generated:{self.arena_seed}"
+        if self.map_file:
+            return self.map_file
+        return f"generated:{self.arena_seed}" if self.family == "classic" else f"{self.family}:{self.arena_seed}"
 
 
 NO_ERROR = "none"  # the error column of a round that raised nothing: a string, never an empty cell
@@ -99,13 +102,25 @@ def make_jobs(
     duration: float | None = None,
     faults: str | None = None,
     trace_dir: str | None = None,
+    families: list[str] | None = None,
 ) -> list[Job]:
-    """Every mission on `arenas` generated arenas (seeds seed, seed+1, ...) and on every map file."""
+    """Every mission on `arenas` generated arenas (seeds seed, seed+1, ...; drawn from `families` in
+    turn, the classic generator by default) and on every map file."""
     jobs = []
+    kinds = families or ["classic"]
     for mission in missions:
         for k in range(arenas):
+            family = kinds[k % len(kinds)]
             jobs.append(
-                Job(mission, seed + k, arena_seed=seed + k, duration=duration, faults=faults, trace_dir=trace_dir)
+                Job(
+                    mission,
+                    seed + k,
+                    arena_seed=seed + k,
+                    duration=duration,
+                    faults=faults,
+                    trace_dir=trace_dir,
+                    family=family,
+                )
             )
         for n, path in enumerate(maps):
             jobs.append(Job(mission, seed + n, map_file=path, duration=duration, faults=faults, trace_dir=trace_dir))
@@ -125,13 +140,13 @@ def run_job(job: Job) -> dict[str, Any]:
     try:
         from ..engine.loader import load_mission
         from ..hal.sim import make_sim_hal
-        from ..maps.generate import generate_arena
+        from ..maps.families import generate
         from ..maps.io import load_map
         from ..sim.faults import Faults
         from .rounds import play_round
 
         loaded = load_mission(mission_path(job.mission))
-        arena = generate_arena(job.arena_seed) if job.map_file is None else load_map(Path(job.map_file))[0]
+        arena = generate(job.family, job.arena_seed) if job.map_file is None else load_map(Path(job.map_file))[0]
         backend = make_sim_hal(arena, loaded.robot, job.seed, Faults.parse(job.faults))
         trace = None
         if job.trace_dir:

@@ -70,16 +70,25 @@ def map_convert(
 
 def map_generate(
     seed: Annotated[int, typer.Option(help="the arena's seed: the same seed gives the same arena")] = 0,
+    family: Annotated[
+        str,
+        typer.Option(help="classic, s-corridor, rooms, pillars, dead-ends, corners, block-at-start or challenge-2015"),
+    ] = "classic",
     output: Annotated[Path | None, typer.Option("-o", "--output", help="write the YAML here (default: print)")] = None,
     force: ForceOption = False,
 ) -> None:
-    """Generate a random challenge-like arena, checked for reachability."""
+    """Generate a random arena of a family (the classic challenge-like one by default), checked for
+    reachability: the same family and seed give the same arena."""
+    from ..common.errors import UserError, did_you_mean
     from ..maps.arena_yaml import arena_to_yaml
-    from ..maps.generate import generate_arena
+    from ..maps.families import FAMILIES, generate
 
+    if family not in FAMILIES:
+        hint = did_you_mean(family, FAMILIES) or "families: " + ", ".join(FAMILIES)
+        raise fail(UserError.single("--family", "unknown-family", f"no arena family '{family}'", hint))
     if output is not None:
         _claim(output, "-o", [], force)
-    text = arena_to_yaml(generate_arena(seed))
+    text = arena_to_yaml(generate(family, seed))
     if output is None:
         print(text, end="")
     else:
