@@ -32,7 +32,7 @@ from shelterbot.hal.profiles import load_profile
 from shelterbot.maps.families import FAMILIES, generate
 from shelterbot.maps.grid import OccupancyGrid
 from shelterbot.maps.io import load_map
-from shelterbot.tools.batch import make_jobs, per_mission, run_local, wilson
+from shelterbot.tools.batch import failed, make_jobs, per_mission, run_local, wilson
 
 LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
 CHALLENGE_MAPS = ["challenge_2012.txt", "challenge_2015.txt", "construction_map_2011.txt", "construction_map_2012.txt"]
@@ -116,7 +116,7 @@ def main() -> None:
         print(
             f"  [{done[0]}/{len(jobs)}] {row['mission']:<9} {row['map']:<40} "
             f"{'success' if row.get('success') else 'no tower':<9} blocks {row.get('blocks_collected')} "
-            f"wall {row['wall_s']:.0f} s {row.get('error') or ''}",
+            f"wall {row['wall_s']:.0f} s {row['error'] if failed(row) else ''}",
             flush=True,
         )
 
