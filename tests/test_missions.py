@@ -89,6 +89,60 @@ tree:
     assert towers[0].distance_to_site_m <= 0.3
 
 
+def test_a_block_lying_where_the_release_would_stop_is_kept_clear_of(tmp_path):
+    """Loose blocks the robot has seen round the site (one where the nearest stop would put the
+    base, one in its drive-out): it stops where none is under the base, the hopper or the way out,
+    and the tower stands (it used to push the block under the base and bump into it, release after
+    release failing)."""
+    import shutil
+
+    from shelterbot.engine.runner import Engine
+    from shelterbot.hal.sim import make_sim_hal
+    from shelterbot.maps.io import load_map
+    from shelterbot.maps.model import Block
+    from shelterbot.sim.scoring import score
+
+    shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
+    mission = tmp_path / "construct.yaml"
+    mission.write_text(
+        """
+mission: construct
+round: {duration_s: 150, deploy_before_end_s: 0}
+include: [shared/collect.yaml]
+blackboard:
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+tree:
+  parallel:
+    policy: selected
+    selected: [build]
+    children:
+      - repeat: {child: {Localize: {particles: 600}}}
+      - repeat: {child: {selector: {children: [DetectBlocks, succeed]}}}  # the camera, remembering blocks
+      - sequence:
+          name: build
+          children:
+            - set: {blocks_stored: 6, column_counts: [3, 3]}
+            - wait: 2.0
+            - subtree: shelter construction
+"""
+    )
+    arena, _ = load_map()
+    site = arena.sites[0]
+    loose = [Block(x=site.x - 0.24, y=site.y + 0.02, colour="red"), Block(x=site.x - 0.55, y=site.y, colour="blue")]
+    arena = arena.model_copy(update={"blocks": loose})
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 0)
+    hal.world.hopper.columns = [["red", "green", "blue"], ["yellow", "orange", "red"]]
+    result = Engine(loaded, hal, None, seed=0, prior_map=arena.prior()).run()
+    assert result.outcome == "success", result
+    towers = score(hal.world).towers
+    assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
+    assert towers[0].distance_to_site_m <= 0.3
+
+
 def test_sim_prints_the_summary_the_batch_tools_read():
     import json
     import time

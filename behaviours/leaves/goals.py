@@ -10,8 +10,9 @@ from ..skills.planning import (
     deploy_stops,
     exploration_goal,
     in_mask,
+    stop_clear_of,
 )
-from .access import robot_map, robot_profile
+from .access import block_memory, robot_map, robot_profile
 from .places import cspace, footprint_cspace, reachable, site
 
 
@@ -48,6 +49,31 @@ class SiteArgs(LeafArgs):
     back_in: float = arg(0.4, unit="m", description="with beside_last: how far to reverse into the stop", gt=0)
 
 
+class StopArgs(LeafArgs):
+    drive_out: float = arg(0.4, unit="m", description="the strip ahead of the stop kept clear, for the release", gt=0)
+
+
+@register
+class StopClearOfBlocks(Leaf):
+    """Succeed while no loose block the robot remembers lies under the goal's base, its hopper or
+    the strip it drives out along to release; fail when one does (then choose the stop again)."""
+
+    kind = "StopClearOfBlocks"
+    Args = StopArgs
+    reads = {"goal": "pose"}
+    category = "planning"
+
+    def step(self) -> Status:
+        goal = self.read("goal")
+        if goal is None:
+            return Status.FAILURE
+        profile = robot_profile(self.ctx)
+        back = -profile.hopper.x if profile.hopper is not None else 0.0
+        loose = [(b.x, b.y) for b in block_memory(self.ctx).blocks]
+        clear = stop_clear_of(tuple(goal), loose, profile.footprint_side / 2, back, self.args.drive_out)
+        return Status.SUCCESS if clear else Status.FAILURE
+
+
 @register
 class ChooseSite(Leaf):
     """Set the goal to the construction site: the map's, or the roomiest free point. Succeeds."""
@@ -76,10 +102,14 @@ class ChooseSite(Leaf):
                 self.write("goal", goal)
                 return Status.SUCCESS
         towers = [(tx, ty) for tx, ty, _ in released]
+        loose = [(b.x, b.y) for b in block_memory(self.ctx).blocks]  # blocks seen round the site
+        half = profile.footprint_side / 2
         goal = None
         for max_offset in (0.2, 0.45):  # farther off only when the towers standing leave no room near
             stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, max_offset, towers)
-            goal = next((list(p) for p in stops if in_mask(mask, space, p[0], p[1])), None)
+            reached = [list(p) for p in stops if in_mask(mask, space, p[0], p[1])]
+            clear = [p for p in reached if stop_clear_of(p, loose, half, back, self.args.drive_out)]
+            goal = next(iter(clear or reached), None)  # a block under the stop only when no stop is clear
             if goal is not None or not towers:
                 break
         if goal is None:

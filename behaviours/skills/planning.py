@@ -10,6 +10,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -343,3 +344,22 @@ def grid_optimal_length(cspace: CSpace, start: Pose, goal: Pose, resolution: flo
     (si, sj), (gi, gj) = cell(start), cell(goal)
     free[si, sj] = free[gi, gj] = True
     return float(_dijkstra(free, si, sj, gi, gj, resolution))
+
+
+def stop_clear_of(
+    stop: Pose, points: Sequence[tuple[float, float]], half_side: float, hopper_back: float, drive_out: float
+) -> bool:
+    """Whether no point (a loose block the robot remembers) lies under the base, under the hopper
+    (`hopper_back` behind the centre) or in the strip it drives out along for the release."""
+    x, y, h = stop
+    c, s = math.cos(h), math.sin(h)
+    side = half_side + STOP_MARGIN_M
+    for px, py in points:
+        u = c * (px - x) + s * (py - y)  # ahead of the centre
+        v = -s * (px - x) + c * (py - y)  # to its left
+        if abs(v) <= side and -(hopper_back + STOP_MARGIN_M + 0.05) <= u <= drive_out + side:
+            return False
+    return True
+
+
+STOP_MARGIN_M = 0.04  # a 5 cm block's half and a little

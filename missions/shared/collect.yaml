@@ -64,20 +64,24 @@ subtrees:
         name: shelter construction
         children:
           - MoveArm: {pose: stow}
-          - ChooseSite
           - recovery:
               retries: 4
               child:
                 sequence:
                   name: go to the site
-                  memory: false
                   children:
-                    - inverter: {child: DetectCollision}
+                    - ChooseSite  # again on each attempt: the blocks seen on the way count
                     - sequence:
+                        name: drive to the stop
+                        memory: false
                         children:
-                          - PlanPath: {planner: rrt, avoid_blocks: true}
-                          - FollowPath: {max_speed: 0.25}
-                          - TurnToGoal
+                          - inverter: {child: DetectCollision}
+                          - StopClearOfBlocks  # a block seen under the stop: choose it again
+                          - sequence:
+                              children:
+                                - PlanPath: {planner: rrt, avoid_blocks: true}
+                                - FollowPath: {max_speed: 0.25}
+                                - TurnToGoal
               recover:
                 selector:
                   children:
