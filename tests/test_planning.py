@@ -131,3 +131,16 @@ def test_construction_site_is_the_maps_or_the_roomiest_point():
     assert construction_site(cspace, [(3.0, 1.0)]) == (3.0, 1.0)
     x, y = construction_site(cspace, [])
     assert abs(y - 1.0) < 0.05 and 0.9 < x < 3.1  # the middle of the room, as far from the walls as can be
+
+
+def test_a_stop_is_clear_only_with_no_block_under_the_base_the_hopper_or_the_way_out():
+    from shelterbot.behaviours.skills.planning import stop_clear_of
+
+    stop = (1.0, 1.0, 0.0)  # facing +x; the hopper 0.235 m behind the centre
+    half, back, out = 0.189, 0.235, 0.4
+    assert stop_clear_of(stop, [], half, back, out)
+    assert not stop_clear_of(stop, [(1.05, 0.9)], half, back, out)  # under the base
+    assert not stop_clear_of(stop, [(0.75, 1.0)], half, back, out)  # under the hopper
+    assert not stop_clear_of(stop, [(1.5, 1.1)], half, back, out)  # on the way out
+    assert stop_clear_of(stop, [(1.0, 1.3), (0.4, 1.0), (1.8, 1.0)], half, back, out)  # beside, behind, beyond
+    assert not stop_clear_of((1.0, 1.0, math.pi / 2), [(1.0, 1.5)], half, back, out)  # turned: ahead is +y
