@@ -24,14 +24,29 @@ def load_map(path: str | Path | None = None, goal_is_site: bool = True) -> tuple
         raise UserError.single(str(path), "file", "no such map file")
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
-        return load_arena_yaml(path), []
+        return _checked(load_arena_yaml(path), [], path)
     if suffix == ".map":
-        return load_maze_map(path, goal_is_site)
+        return _checked(*load_maze_map(path, goal_is_site), path)
     if suffix == ".txt":
-        return load_challenge_map(path, goal_is_site)
+        return _checked(*load_challenge_map(path, goal_is_site), path)
     raise UserError.single(
         str(path),
         "map-format",
         f"unknown map format '{suffix}'",
         "use .yaml (arena), .map (lab maze) or .txt (challenge map)",
     )
+
+
+def _checked(arena: ArenaMap, notes: list[str], path: Path) -> tuple[ArenaMap, list[str]]:
+    """The map with notes on what cannot be right in it; a start off the world is refused."""
+    from .sanity import map_problems, start_outside
+
+    if start_outside(arena):
+        b, s = arena.bounds, arena.start
+        raise UserError.single(
+            str(path),
+            "start-outside",
+            f"the start ({s.x:g}, {s.y:g}) lies outside the world ({b.xmin:g}, {b.ymin:g}) to ({b.xmax:g}, {b.ymax:g})",
+            "give a start inside the world rectangle",
+        )
+    return arena, [*notes, *map_problems(arena, str(path))]

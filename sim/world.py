@@ -20,6 +20,7 @@ from ..maps.grid import OccupancyGrid
 from ..maps.model import BLOCK_SIZE_M, ArenaMap
 from ..maps.segments import SegmentSet
 from .arm import SimArm
+from .containment import free_start, keep_inside
 from .faults import Faults
 
 PHYSICS_HZ = 50  # 8 mm per step at the top speed: fine against 5 cm blocks, and half the cost of 100 Hz
@@ -108,7 +109,12 @@ class SimWorld:
         self.events: list[tuple[float, str]] = []
         self.kidnapped = False
         self._pushed = False
-        self._robot(arena.start.x, arena.start.y, arena.start.theta)
+        x, y = free_start(self.grid, arena.start.x, arena.start.y, profile.footprint_side)
+        if (x, y) != (arena.start.x, arena.start.y):
+            self.events.append(
+                (0.0, f"start moved from ({arena.start.x:.2f}, {arena.start.y:.2f}) to ({x:.2f}, {y:.2f})")
+            )
+        self._robot(x, y, arena.start.theta)
         self.contact_points: list[tuple[float, float]] = []
         self.gripper_switch = False
         self._was_closed = False
@@ -250,6 +256,7 @@ class SimWorld:
         self.control.velocity = (v * math.cos(th), v * math.sin(th))
         self.control.angular_velocity = w
         self.space.step(dt)
+        keep_inside(self)
         self.steps += 1
         self.time = self.steps * dt
         self._encoders(dt)

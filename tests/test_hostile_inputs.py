@@ -174,3 +174,42 @@ def test_nesting_past_the_limit_is_a_located_error_not_a_recursion_error(tmp_pat
     lists.write_text("mission: lists\ntree:\n  wait: 1\ndescription: " + "[" * 600 + "]" * 600 + "\n")
     nested = cli("validate", str(lists), timeout=20)
     assert "[too-deep]" in nested.stdout and "Traceback" not in nested.stderr
+
+
+CORNER_START = """\
+name: corner-start
+bounds: {xmin: 0.0, ymin: 0.0, xmax: 3.0, ymax: 3.0}
+start: {x: 0.05, y: 0.05, theta: 0.0}
+sites:
+- {x: 2.0, y: 2.0}
+obstacles:
+- [[1.9, 1.9], [2.1, 1.9], [2.1, 2.1], [1.9, 2.1]]
+- [[2.4, 0.4], [2.9, 1.0], [2.9, 0.5], [2.4, 0.7]]
+- [[2.8, 2.8], [3.4, 2.8], [3.4, 3.4], [2.8, 3.4]]
+blocks:
+- {x: 1.0, y: 1.0, colour: red}
+"""
+
+
+def test_a_map_that_cannot_be_right_is_said_so_and_the_robot_stays_in_the_world(tmp_path):
+    path = tmp_path / "corner.yaml"
+    path.write_text(CORNER_START)
+    shown = cli("map", "show", str(path), "-o", str(tmp_path / "corner.png"))
+    notes = " ".join(shown.stderr.split())
+    assert shown.returncode == 0
+    assert "the start (0.05, 0.05) is 0.06 m from a wall" in notes and "overlaps it" in notes  # in the corner
+    assert "construction site 0 (2, 2) lies inside an obstacle" in notes
+    assert "obstacle 1 crosses itself" in notes and "obstacle 2 reaches outside the world" in notes
+    trace = tmp_path / "run.mcap"
+    done = cli("sim", "--map", str(path), "--duration", "20", "--trace", str(trace), "-q")
+    assert done.returncode in (0, 1), done.stderr
+    poses = [m["pose"]["position"] for _, m in read_trace(trace).topic("/sim/pose")]
+    assert all(0.0 < p["x"] < 3.0 and 0.0 < p["y"] < 3.0 for p in poses)  # never outside the world
+    assert poses[0]["x"] > 0.2 and poses[0]["y"] > 0.2  # started where its base is clear
+
+
+def test_a_start_outside_the_world_is_refused(tmp_path):
+    path = tmp_path / "off.yaml"
+    path.write_text(CORNER_START.replace("start: {x: 0.05, y: 0.05", "start: {x: -1.0, y: 0.5"))
+    done = cli("sim", "--map", str(path), "--duration", "5", "--no-trace")
+    assert done.returncode == 2 and "lies outside the world" in done.stderr and "Traceback" not in done.stderr
