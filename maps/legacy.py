@@ -312,6 +312,9 @@ def load_challenge_map(path: str | Path, goal_is_site: bool = True) -> tuple[Are
             found[tok.text] = sections[tok.text]()
             p.expect("}")
     p.expect("}")
+    stray = []
+    while p.peek() is not None and p.peek().text == "}":  # a closing brace too many: a team's map has one
+        stray.append(p.take())
     if p.peek() is not None:
         raise p.error(f"unexpected '{p.peek().text}' after the end of the map")
     for needed in ("bottom_left", "top_right"):
@@ -330,7 +333,7 @@ def load_challenge_map(path: str | Path, goal_is_site: bool = True) -> tuple[Are
         Block(x=o["x"], y=o["y"], colour=o.get("colour") or next(colours), size=o.get("size", 1))
         for o in found.get("construction_objects", [])
     ]
-    notes = []
+    notes = [f"{display}:{t.line}:{t.col}: a stray '}}' after the end of the map was ignored" for t in stray]
     if any("colour" not in o for o in found.get("construction_objects", [])):
         notes.append(f"{display}: construction objects without a colour were given colours in turn")
     start = found.get("robot_start", (x0 + 0.3, y0 + 0.3))

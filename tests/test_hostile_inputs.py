@@ -213,3 +213,27 @@ def test_a_start_outside_the_world_is_refused(tmp_path):
     path.write_text(CORNER_START.replace("start: {x: 0.05, y: 0.05", "start: {x: -1.0, y: 0.5"))
     done = cli("sim", "--map", str(path), "--duration", "5", "--no-trace")
     assert done.returncode == 2 and "lies outside the world" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_challenge_map_with_a_stray_closing_brace_is_read_with_a_note(tmp_path):
+    path = tmp_path / "final.txt"
+    path.write_text(CHALLENGE_WITH_STRAY_BRACE)
+    shown = cli("map", "show", str(path), "-o", str(tmp_path / "final.png"))
+    assert shown.returncode == 0, shown.stderr
+    assert f"{path}:10:1: a stray '}}' after the end of the map was ignored" in " ".join(shown.stderr.split())
+    path.write_text(CHALLENGE_WITH_STRAY_BRACE.replace("}\n}\n", "}\nobstacles\n", 1))
+    assert cli("map", "show", str(path)).returncode == 2  # anything else after the map is still an error
+
+
+CHALLENGE_WITH_STRAY_BRACE = """\
+map {
+    bottom_left { 0.0 0.0 }
+    top_right { 3.0 3.0 }
+    robot_start { 0.6 0.6 }
+    robot_goal { 2.2 2.2 }
+    obstacles {
+        num_obstacles 0
+    }
+}
+}
+"""
