@@ -28,6 +28,38 @@ TOPIC_EVENTS = "/shelterbot/events"
 TOPIC_LOG = "/log"
 
 _TIMES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
+# what the readers (viewer, stats, show, diff, replay) take from a message of each channel: a message
+# without it (another tool's channel of the same name) is skipped, not a KeyError further on
+_REQUIRED = {
+    TOPIC_TREE: ("tree", "nodes"),
+    TOPIC_STATUS: ("tick", "tree", "status"),
+    TOPIC_BLACKBOARD: ("tick", "values"),
+    TOPIC_EVENTS: ("tick", "event"),
+    TOPIC_LOG: ("message",),
+    "/sim/pose": ("pose",),
+    "/localization/pose": ("pose",),
+    "/sim/scene": ("entities",),
+    "/camera/image": ("data", "format"),
+    "/hal/sonars": ("ranges",),
+    "/localization/particles": ("particles",),
+    "/planning/path": ("path",),
+}
+_NODE_KEYS = ("id", "parent", "name", "kind", "file", "line")
+
+
+def _fits(topic: str, message: Any) -> bool:
+    """Whether a message has what shelterbot's readers take from its channel."""
+    needed = _REQUIRED.get(topic)
+    if needed is None:
+        return True
+    if not isinstance(message, dict) or any(k not in message for k in needed):
+        return False
+    if topic == TOPIC_TREE:
+        nodes = message["nodes"]
+        return isinstance(nodes, list) and all(isinstance(n, dict) and all(k in n for k in _NODE_KEYS) for n in nodes)
+    if topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):
+        return isinstance(message.get("status", message.get("values")), dict) and isinstance(message["tick"], int)
+    return True
 
 
 @dataclass
@@ -159,6 +191,9 @@ def read_trace(path: str | Path) -> TraceData:
                         else:
                             raise ValueError(encoding)
                     except (ValueError, KeyError, DecodeError):  # an encoding this reader does not know: skipped
+                        data.skipped += 1
+                        continue
+                    if not _fits(topic, message):  # another tool's message on a channel of ours
                         data.skipped += 1
                         continue
                     data.messages.setdefault(topic, []).append((record.log_time / 1e9, message))

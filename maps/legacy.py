@@ -264,7 +264,11 @@ def load_challenge_map(path: str | Path, goal_is_site: bool = True) -> tuple[Are
             raise p.error("a fiducial needs a position", _tok)
         f.setdefault("top_colour", "red")
         f.setdefault("bottom_colour", "blue")
-        return Fiducial(**f)
+        try:
+            return Fiducial(**f)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            raise p.error(f"fiducial {'.'.join(map(str, first['loc']))}: {first['msg']}", _tok) from None
 
     def construction_object(_tok: Token) -> dict:
         o: dict = {}
@@ -277,10 +281,14 @@ def load_challenge_map(path: str | Path, goal_is_site: bool = True) -> tuple[Are
         )
         if "x" not in o:
             raise p.error("a construction object needs a position", _tok)
+        if o.get("size", 1) not in (1, 2):
+            raise p.error(f"a construction object's size is 1 or 2 cubes, not {o['size']}", _tok)
         return o
 
     def obstacle(tok: Token) -> tuple:
-        n = p.integer() if p.take("'num_points'").text == "num_points" else p.error("expected 'num_points'", tok)
+        if p.take("'num_points'").text != "num_points":
+            raise p.error("expected 'num_points'", tok)
+        n = p.integer()
         pts = []
         for _ in range(n):
             p.integer()  # the point index is read and ignored

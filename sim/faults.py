@@ -69,11 +69,11 @@ def corridor_wall(arena, rng, tries: int = 300):
     grid = OccupancyGrid.from_map(arena, include_hidden=True)
     free = np.argwhere(grid.distance > 0.3)
     b = arena.bounds
-    for _ in range(tries):
+    for _ in range(tries if len(free) else 0):
         i, j = free[rng.integers(0, len(free))]
         x, y = (float(v) for v in grid.cell_centre(i, j))
         if (
-            min(math.hypot(x - s.x, y - s.y) for s in arena.sites) < 0.8
+            min((math.hypot(x - s.x, y - s.y) for s in arena.sites), default=math.inf) < 0.8
             or math.hypot(x - arena.start.x, y - arena.start.y) < 0.8
         ):
             continue

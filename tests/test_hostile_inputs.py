@@ -3,6 +3,7 @@ each problem is one located error (exit 2), never a traceback or a hang."""
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -17,7 +18,6 @@ from shelterbot.tools.cli import app
 
 ROOT = Path(__file__).parent.parent
 PATROL = ROOT / "missions" / "examples" / "patrol.yaml"
-LEGACY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "legacy-maps"
 CLI = [sys.executable, "-m", "shelterbot.tools.cli"]
 runner = CliRunner()
 
@@ -235,5 +235,87 @@ map {
         num_obstacles 0
     }
 }
+}
+"""
+
+
+def test_another_tools_messages_on_our_channel_names_are_skipped_not_a_traceback(tmp_path, patrol_trace):
+    foreign = tmp_path / "foreign.mcap"
+    original = read_trace(patrol_trace)
+    with open(foreign, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="another tool")
+        schema = writer.register_schema("x", "jsonschema", b"{}")
+        for topic in ("/shelterbot/tree", "/shelterbot/status", "/shelterbot/blackboard", "/sim/pose", "/log"):
+            channel = writer.register_channel(topic, "json", schema)
+            messages = (
+                original.topic(topic) if topic == "/shelterbot/tree" else [(0.1 * k, {"foo": k}) for k in range(5)]
+            )
+            for t, message in messages:
+                writer.add_message(channel, int(t * 1e9), json.dumps(message).encode(), int(t * 1e9))
+        writer.finish()
+    assert read_trace(foreign).skipped == 20
+    for command in (["stats"], ["show"], ["view", "-o", str(tmp_path / "page.html")], ["diff", str(patrol_trace)]):
+        done = cli("trace", command[0], str(foreign), *command[1:])
+        assert done.returncode in (0, 1) and "Traceback" not in done.stderr, (command, done.stderr[-500:])
+
+
+@pytest.mark.parametrize(
+    "change,message",
+    [
+        (("num_points 4", ""), "expected 'num_points'"),
+        (("top_radius 0.055", "top_radius -0.055"), "top_radius"),
+    ],
+)
+def test_a_challenge_map_with_a_bad_field_is_one_located_error(tmp_path, change, message):
+    path = tmp_path / "bad.txt"
+    path.write_text(CHALLENGE_WITH_AN_OBSTACLE.replace(*change, 1))
+    done = cli("map", "show", str(path))
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
+    assert re.search(rf"{re.escape(str(path))}:\d+:\d+: error", done.stderr)
+
+
+def test_a_block_of_three_cubes_in_a_challenge_map_is_one_located_error(tmp_path):
+    path = tmp_path / "three.txt"
+    objects = "    construction_objects {\n        num_construction_objects 1\n        0 {\n"
+    objects += "            position { 1.0 1.0 }\n            size 3\n        }\n    }\n    obstacles {"
+    path.write_text(CHALLENGE_WITH_STRAY_BRACE.replace("    obstacles {", objects))
+    done = cli("map", "show", str(path))
+    assert done.returncode == 2 and "size is 1 or 2 cubes, not 3" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_the_extra_wall_fault_on_a_map_without_a_site_runs(tmp_path):
+    path = tmp_path / "nosite.yaml"
+    path.write_text("name: nosite\nbounds: {xmin: 0, ymin: 0, xmax: 3, ymax: 3}\nstart: {x: 1, y: 1}\n")
+    done = cli("sim", "--map", str(path), "--faults", "extra_wall=true", "--duration", "3", "--no-trace")
+    assert done.returncode in (0, 1) and "Traceback" not in done.stderr, done.stderr[-500:]
+
+
+CHALLENGE_WITH_AN_OBSTACLE = """\
+map {
+    bottom_left { 0.0 0.0 }
+    top_right { 3.0 3.0 }
+    robot_start { 0.6 0.6 }
+    robot_goal { 2.2 2.2 }
+    fiducials {
+        num_fiducials 1
+        0 {
+            position { 0.05 1.5 }
+            top_color red
+            bottom_color blue
+            top_radius 0.055
+            bottom_radius 0.055
+        }
+    }
+    obstacles {
+        num_obstacles 1
+        0 {
+            num_points 4
+            0 { 1.0 1.0 }
+            1 { 1.2 1.0 }
+            2 { 1.2 1.2 }
+            3 { 1.0 1.2 }
+        }
+    }
 }
 """

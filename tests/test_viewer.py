@@ -226,3 +226,14 @@ def test_diff_behaviour_proves_a_refactor_that_reshaped_the_tree(run, tmp_path):
     other = _sim(tmp_path, "other", seed=5)
     differs = runner.invoke(app, ["trace", "diff", "--behaviour", str(run), str(other)])
     assert differs.exit_code == 1 and "behaviour" in differs.output
+
+
+def test_the_page_keeps_text_that_looks_like_its_template_as_it_is(tmp_path):
+    from shelterbot.engine.trace import TraceData
+    from shelterbot.tools.viewer import page_html, view_data
+
+    data = TraceData(tmp_path / "odd {{TITLE}} back\\slash.mcap")
+    data.messages["/log"] = [(0.0, {"level": 2, "message": "{{TITLE}} and </script> and \\\\", "name": "x"})]
+    page = page_html(data)
+    embedded = page.split('<script id="trace-data" type="application/json">', 1)[1].split("</script>", 1)[0]
+    assert json.loads(embedded.replace("<\\/", "</")) == json.loads(json.dumps(view_data(data)))

@@ -91,6 +91,8 @@ class Timeline:
 
     def spans(self) -> list[tuple[TickState, int]]:
         """Each recorded state with the number of ticks it lasted (up to the next record)."""
+        if not self.states:
+            return []
         ends = [*self.ticks[1:], self.last_tick + 1]
         return [(s, max(end - s.tick, 0)) for s, end in zip(self.states, ends, strict=True)]
 

@@ -194,7 +194,8 @@ def page_html_of(rows: dict[str, Any], title: str) -> str:
     template = resources.files("shelterbot.tools").joinpath("viewer_page.html").read_text(encoding="utf-8")
     body = json.dumps(rows, separators=(",", ":"), allow_nan=False)
     body = body.replace("</", "<\\/")  # never ends the <script> element early
-    return template.replace("/*TRACE_DATA*/null", body, 1).replace("{{TITLE}}", html.escape(title))
+    # the title first: the data may hold any text, "{{TITLE}}" too, and must reach the page as it is
+    return template.replace("{{TITLE}}", html.escape(title)).replace("/*TRACE_DATA*/null", body, 1)
 
 
 def write_page(data: TraceData, out: Path) -> Path:
