@@ -21,9 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .generate import SITE_CLEARANCE_M, _free_point, _rect, _rounded, generate_arena, reach_report
+from .generate import SITE_CLEARANCE_M, _free_point, _rect, _rounded, generate_arena, outer_fiducials, reach_report
 from .grid import OccupancyGrid
-from .model import COLOURS, ArenaMap, Block, Bounds, Fiducial, Pose, Site
+from .model import COLOURS, ArenaMap, Block, Bounds, Pose, Site
 
 WALL_M = 0.05
 DOOR_M = 0.8  # wide enough for the 0.378 m square base to turn in
@@ -149,17 +149,6 @@ def _blocks_by_walls(rng, b: Bounds, grid: OccupancyGrid, spots: list, count: in
     return blocks
 
 
-def _fiducials(rng, b: Bounds) -> list[Fiducial]:
-    out = []
-    for k in range(int(rng.integers(4, 9))):
-        side, u = k % 4, float(rng.uniform(0.2, 0.8))
-        x = b.xmin + u * b.width if side in (0, 2) else (b.xmin + 0.05 if side == 3 else b.xmax - 0.05)
-        y = b.ymin + u * b.height if side in (1, 3) else (b.ymin + 0.05 if side == 0 else b.ymax - 0.05)
-        top, bottom = rng.choice(len(COLOURS), 2, replace=False)
-        out.append(Fiducial(x=float(x), y=float(y), top_colour=COLOURS[top], bottom_colour=COLOURS[bottom]))
-    return out
-
-
 def _arena(family: str, seed: int, layout: Callable, rng, by_walls: bool = False) -> ArenaMap | None:
     b, walls = layout(rng)
     grid = OccupancyGrid.from_polygons(b, walls)
@@ -182,7 +171,7 @@ def _arena(family: str, seed: int, layout: Callable, rng, by_walls: bool = False
         sites=[Site(x=site[0], y=site[1])],
         obstacles=walls,
         blocks=near_walls + rest,
-        fiducials=_fiducials(rng, b),
+        fiducials=outer_fiducials(rng, b),
     )
     arena = ArenaMap.model_validate(_rounded(arena.model_dump()))
     return arena if not reach_report(arena) else None

@@ -26,3 +26,32 @@ def run_text(folder: Path, text: str, trace: bool = True, overrides=None, **engi
     recorder = Trace(folder / "run.mcap") if trace else None
     engine = Engine(mission, Hal(SimClock()), recorder, **engine_args)
     return engine.run(), engine
+
+
+def spawn_until_printed(args: list[str], pattern: str, timeout_s: float = 60):
+    """Start `shelterbot ARGS...` and wait for a line matching `pattern` (an address it prints):
+    returns (process, the match); fails the test when it never comes."""
+    import re
+    import subprocess
+    import sys
+    import time
+
+    import pytest
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "shelterbot.tools.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + timeout_s
+    line = ""
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        found = re.search(pattern, line)
+        if found:
+            return proc, found.group(0)
+        if not line and proc.poll() is not None:
+            break
+    proc.kill()
+    pytest.fail(f"{args[0]} never printed {pattern!r}: {line!r}")

@@ -1,33 +1,20 @@
 """`sim --live`: a WebSocket client (the Foxglove protocol) watches a round while it runs."""
 
 import json
-import re
 import signal
 import socket
 import subprocess
 import sys
-import time
 
 import jsonschema
 import pytest
 
+from helpers import spawn_until_printed
 from shelterbot.tools.live_client import receive
 
 
-def _start_live(*extra: str) -> tuple[subprocess.Popen, str]:
-    cmd = [sys.executable, "-m", "shelterbot.tools.cli", "sim", "--no-trace", "-q", "--live", "0", *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    line = ""
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        found = re.search(r"ws://127\.0\.0\.1:\d+", line)
-        if found:
-            return proc, found.group(0)
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    pytest.fail(f"the live address was never printed: {line!r}")
+def _start_live(*extra: str):
+    return spawn_until_printed(["sim", "--no-trace", "-q", "--live", "0", *extra], r"ws://127\.0\.0\.1:\d+")
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +25,8 @@ def live_round():
         messages = receive(url, topics, until=lambda got: sum(m.topic == "/localization/pose" for m in got) >= 30)
     finally:
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    return messages, proc.returncode, out + err
+        out, _ = proc.communicate(timeout=60)  # stderr joined stdout
+    return messages, proc.returncode, out
 
 
 def test_a_client_receives_the_status_and_the_pose_while_the_round_runs(live_round):

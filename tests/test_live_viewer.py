@@ -1,37 +1,15 @@
 """`trace view --live`: the viewer's page, in a real browser, fed by a running sim; it keeps working
 and says so when the run ends or its connection drops."""
 
-import re
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
+from helpers import spawn_until_printed
+
 CHROMIUM = Path("/usr/bin/chromium")
 pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is needed")
-
-
-def _spawn(args: list[str], pattern: str) -> tuple[subprocess.Popen, str]:
-    """Start a shelterbot command and wait for the address it prints."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "shelterbot.tools.cli", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        found = re.search(pattern, line)
-        if found:
-            return proc, found.group(0)
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    pytest.fail(f"{args[0]} never printed its address")
 
 
 def _watch(page_url: str, check) -> None:
@@ -57,8 +35,8 @@ def _live_state(page, state: str, timeout_s: float = 60) -> str:
 
 @pytest.mark.parametrize("ending", ["stopped", "killed"])
 def test_the_live_page_follows_the_round_and_says_how_it_ended(ending):
-    sim, ws = _spawn(["sim", "--no-trace", "-q", "--seed", "3", "--live", "0"], r"ws://127\.0\.0\.1:\d+")
-    view, http = _spawn(["trace", "view", "--live", ws, "--port", "0"], r"http://127\.0\.0\.1:\d+/")
+    sim, ws = spawn_until_printed(["sim", "--no-trace", "-q", "--seed", "3", "--live", "0"], r"ws://127\.0\.0\.1:\d+")
+    view, http = spawn_until_printed(["trace", "view", "--live", ws, "--port", "0"], r"http://127\.0\.0\.1:\d+/")
     try:
 
         def check(page):

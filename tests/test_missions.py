@@ -42,72 +42,9 @@ def test_the_primary_mission_explores_and_collects_for_a_whole_round(tmp_path):
     assert len(counts) == summary["blocks_collected"]
 
 
-def test_shelter_construction_leaves_a_standing_tower_at_the_site(tmp_path):
-    """The shared construction subtree, from the start pose with a full hopper: drive to the site,
-    release, drive on; a 3x2 tower stands within 0.3 m of the site."""
-    import shutil
-
-    from shelterbot.engine.runner import Engine
-    from shelterbot.hal.sim import make_sim_hal
-    from shelterbot.maps.io import load_map
-    from shelterbot.sim.scoring import score
-
-    shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
-    mission = tmp_path / "construct.yaml"
-    mission.write_text(
-        """
+CONSTRUCT = """
 mission: construct
-round: {duration_s: 120, deploy_before_end_s: 0}
-include: [shared/collect.yaml]
-blackboard:
-  pose_cov: {type: list}
-  lost: {type: bool}
-  localization_lost_s: {type: float}
-  unmapped_obstacle: {type: bool}
-tree:
-  parallel:
-    policy: selected
-    selected: [build]
-    children:
-      - repeat: {child: {Localize: {particles: 600}}}
-      - sequence:
-          name: build
-          children:
-            - set: {blocks_stored: 6, column_counts: [3, 3]}
-            - subtree: shelter construction
-"""
-    )
-    arena, _ = load_map()
-    arena = arena.model_copy(update={"blocks": []})
-    loaded = load_mission(mission)
-    hal = make_sim_hal(arena, loaded.robot, 0)
-    hal.world.hopper.columns = [["red", "green", "blue"], ["yellow", "orange", "red"]]
-    result = Engine(loaded, hal, None, seed=0, prior_map=arena.prior()).run()
-    assert result.outcome == "success", result
-    towers = score(hal.world).towers
-    assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
-    assert towers[0].distance_to_site_m <= 0.3
-
-
-def test_a_block_lying_where_the_release_would_stop_is_kept_clear_of(tmp_path):
-    """Loose blocks the robot has seen round the site (one where the nearest stop would put the
-    base, one in its drive-out): it stops where none is under the base, the hopper or the way out,
-    and the tower stands (it used to push the block under the base and bump into it, release after
-    release failing)."""
-    import shutil
-
-    from shelterbot.engine.runner import Engine
-    from shelterbot.hal.sim import make_sim_hal
-    from shelterbot.maps.io import load_map
-    from shelterbot.maps.model import Block
-    from shelterbot.sim.scoring import score
-
-    shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
-    mission = tmp_path / "construct.yaml"
-    mission.write_text(
-        """
-mission: construct
-round: {duration_s: 150, deploy_before_end_s: 0}
+round: {duration_s: DURATION, deploy_before_end_s: 0}
 include: [shared/collect.yaml]
 blackboard:
   pose_cov: {type: list}
@@ -128,17 +65,51 @@ tree:
             - wait: 2.0
             - subtree: shelter construction
 """
-    )
+
+
+def _construct(tmp_path, blocks: list, duration_s: float):
+    """The shared construction subtree from the bundled arena's start with a full hopper, and the
+    loose `blocks` placed: the run's result and the towers standing at its end."""
+    import shutil
+
+    from shelterbot.engine.runner import Engine
+    from shelterbot.hal.sim import make_sim_hal
+    from shelterbot.maps.io import load_map
+    from shelterbot.sim.scoring import score
+
+    shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
+    mission = tmp_path / "construct.yaml"
+    mission.write_text(CONSTRUCT.replace("DURATION", f"{duration_s:g}"))
     arena, _ = load_map()
-    site = arena.sites[0]
-    loose = [Block(x=site.x - 0.24, y=site.y + 0.02, colour="red"), Block(x=site.x - 0.55, y=site.y, colour="blue")]
-    arena = arena.model_copy(update={"blocks": loose})
+    arena = arena.model_copy(update={"blocks": blocks})
     loaded = load_mission(mission)
     hal = make_sim_hal(arena, loaded.robot, 0)
     hal.world.hopper.columns = [["red", "green", "blue"], ["yellow", "orange", "red"]]
     result = Engine(loaded, hal, None, seed=0, prior_map=arena.prior()).run()
+    return result, score(hal.world).towers
+
+
+def test_shelter_construction_leaves_a_standing_tower_at_the_site(tmp_path):
+    """The shared construction subtree, from the start pose with a full hopper: drive to the site,
+    release, drive on; a 3x2 tower stands within 0.3 m of the site."""
+    result, towers = _construct(tmp_path, [], 120)
     assert result.outcome == "success", result
-    towers = score(hal.world).towers
+    assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
+    assert towers[0].distance_to_site_m <= 0.3
+
+
+def test_a_block_lying_where_the_release_would_stop_is_kept_clear_of(tmp_path):
+    """Loose blocks the robot has seen round the site (one where the nearest stop would put the
+    base, one in its drive-out): it stops where none is under the base, the hopper or the way out,
+    and the tower stands (it used to push the block under the base and bump into it, release after
+    release failing)."""
+    from shelterbot.maps.io import load_map
+    from shelterbot.maps.model import Block
+
+    site = load_map()[0].sites[0]
+    loose = [Block(x=site.x - 0.24, y=site.y + 0.02, colour="red"), Block(x=site.x - 0.55, y=site.y, colour="blue")]
+    result, towers = _construct(tmp_path, loose, 150)
+    assert result.outcome == "success", result
     assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
     assert towers[0].distance_to_site_m <= 0.3
 
