@@ -11,7 +11,7 @@ import dataclasses
 import functools
 import json
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
@@ -20,7 +20,7 @@ class TraceMessage(BaseModel):
     """A message of one of the trace's own channels; `SCHEMA` is its schema name."""
 
     model_config = ConfigDict(extra="forbid")
-    SCHEMA: Any = None  # set per class below; a ClassVar for pydantic
+    SCHEMA: ClassVar[str] = ""  # its schema name: set per class below
 
 
 class TickStatus(TraceMessage):

@@ -32,19 +32,6 @@ _COMMANDS = {
 }
 
 
-def reading_to_json(reading: Any) -> dict[str, Any]:
-    """A reading dataclass as plain JSON values (NaN becomes null)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(reading):
-        value = getattr(reading, f.name)
-        if isinstance(value, float) and not math.isfinite(value):
-            value = None
-        elif isinstance(value, tuple):
-            value = [None if isinstance(v, float) and not math.isfinite(v) else v for v in value]
-        out[f.name] = value
-    return out
-
-
 def jpeg_image(t: float, rgb: np.ndarray, quality: int = 70, frame_id: str = "camera") -> CompressedImage:
     """A `foxglove.CompressedImage` message of an RGB frame, as JPEG."""
     ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
@@ -142,9 +129,9 @@ class HalRecorder:
             setattr(device, method, recorded_command)
 
     def _record_reading(self, name: str, reading: Any) -> None:
-        if dataclasses.is_dataclass(reading):
-            message, model = reading_to_json(reading), type(reading)
-            t = message.get("t", self.hal.clock.now())
+        if dataclasses.is_dataclass(reading):  # written as it is: to_json turns NaN into null
+            message, model = reading, type(reading)
+            t = getattr(reading, "t", self.hal.clock.now())
         else:
             t, message, model = self.hal.clock.now(), Value(value=reading), Value
         self._channel(f"/hal/{name}", model).write(t, message)

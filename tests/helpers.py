@@ -55,3 +55,25 @@ def spawn_until_printed(args: list[str], pattern: str, timeout_s: float = 60):
             break
     proc.kill()
     pytest.fail(f"{args[0]} never printed {pattern!r}: {line!r}")
+
+
+def write_json_trace(path: Path, channels: dict, schemas: dict | None = None, metadata: dict | None = None) -> Path:
+    """An MCAP file of JSON messages, `{topic: [(t, message), ...]}`, each channel's schema named by
+    `schemas[topic]` with a bare body: what traces looked like before foxglove-sdk, or another tool's."""
+    import json
+
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="another writer")
+        if metadata:
+            writer.add_metadata("run", metadata)
+        for topic, messages in channels.items():
+            name = (schemas or {}).get(topic, "x")
+            schema = writer.register_schema(name, "jsonschema", json.dumps({"title": name, "type": "object"}).encode())
+            channel = writer.register_channel(topic, "json", schema)
+            for t, message in messages:
+                writer.add_message(channel, int(t * 1e9), json.dumps(message).encode(), int(t * 1e9))
+        writer.finish()
+    return path

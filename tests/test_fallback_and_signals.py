@@ -125,6 +125,6 @@ def test_trace_reads_back_what_the_engine_did(tmp_path):
     last_tick = max(statuses)
     assert statuses[last_tick] == [n.status.name.lower() for n in engine.built.nodes]
     assert data.blackboard_at(last_tick)["blocks_stored"] == 6
-    assert data.schemas.get("/log", "foxglove.Log") == "foxglove.Log"  # a channel appears with its first message
+    assert data.schemas["/log"] == "foxglove.Log"
     board = data.topic("/shelterbot/blackboard")
     assert board[0][1]["types"]["blocks_stored"] == "int"

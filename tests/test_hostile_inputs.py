@@ -13,6 +13,7 @@ import pytest
 from mcap.writer import Writer
 from typer.testing import CliRunner
 
+from helpers import write_json_trace
 from shelterbot.engine.trace import read_trace
 from shelterbot.tools.cli import app
 
@@ -240,20 +241,11 @@ map {
 
 
 def test_another_tools_messages_on_our_channel_names_are_skipped_not_a_traceback(tmp_path, patrol_trace):
-    foreign = tmp_path / "foreign.mcap"
     original = read_trace(patrol_trace)
-    with open(foreign, "wb") as f:
-        writer = Writer(f)
-        writer.start(profile="", library="another tool")
-        schema = writer.register_schema("x", "jsonschema", b"{}")
-        for topic in ("/shelterbot/tree", "/shelterbot/status", "/shelterbot/blackboard", "/sim/pose", "/log"):
-            channel = writer.register_channel(topic, "json", schema)
-            messages = (
-                original.topic(topic) if topic == "/shelterbot/tree" else [(0.1 * k, {"foo": k}) for k in range(5)]
-            )
-            for t, message in messages:
-                writer.add_message(channel, int(t * 1e9), json.dumps(message).encode(), int(t * 1e9))
-        writer.finish()
+    theirs = [(0.1 * k, {"foo": k}) for k in range(5)]
+    channels = {"/shelterbot/tree": original.topic("/shelterbot/tree")}
+    channels.update({topic: theirs for topic in ("/shelterbot/status", "/shelterbot/blackboard", "/sim/pose", "/log")})
+    foreign = write_json_trace(tmp_path / "foreign.mcap", channels)
     assert read_trace(foreign).skipped == 20
     for command in (["stats"], ["show"], ["view", "-o", str(tmp_path / "page.html")], ["diff", str(patrol_trace)]):
         done = cli("trace", command[0], str(foreign), *command[1:])

@@ -11,11 +11,11 @@ from google.protobuf import descriptor_pb2
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
+from helpers import write_json_trace
 from shelterbot.engine.trace import read_trace
 from shelterbot.tools.cli import app
 
 ROOT = Path(__file__).parent.parent
-OLD_TRACE = Path(__file__).parent / "traces" / "written_before_foxglove_sdk.mcap"  # seed 1, 12 s, old writer
 runner = CliRunner()
 
 
@@ -26,6 +26,15 @@ def trace(tmp_path_factory) -> Path:
     result = runner.invoke(app, args)
     assert result.exit_code in (0, 1), result.output
     return path
+
+
+@pytest.fixture(scope="module")
+def old_trace(trace, tmp_path_factory) -> Path:
+    """The same round as the writer before foxglove-sdk wrote it: every channel JSON, the Foxglove
+    types as plain values under bare schemas (as read back, which is what that writer wrote)."""
+    data = read_trace(trace)
+    path = tmp_path_factory.mktemp("old") / "old.mcap"
+    return write_json_trace(path, data.messages, data.schemas, data.metadata)
 
 
 def _raw(path: Path):
@@ -67,8 +76,8 @@ def test_a_sample_of_every_channel_validates_against_its_schema(trace):
     assert image["format"] == "jpeg" and base64.b64decode(image["data"])[:2] == b"\xff\xd8"
 
 
-def test_an_old_trace_reads_as_a_new_one(trace):
-    old, new = read_trace(OLD_TRACE), read_trace(trace)
+def test_an_old_trace_reads_as_a_new_one(trace, old_trace):
+    old, new = read_trace(old_trace), read_trace(trace)
     assert old.complete and new.complete
     assert old.encodings["/sim/pose"] == "json" and new.encodings["/sim/pose"] == "protobuf"
     for topic in ("/sim/pose", "/localization/pose", "/sim/scene", "/camera/image", "/shelterbot/status"):
@@ -76,18 +85,18 @@ def test_an_old_trace_reads_as_a_new_one(trace):
         assert _shape(old.topic(topic)[0][1]) == _shape(new.topic(topic)[0][1]), topic
     # trace diff reads an old trace beside a new one (whether they agree depends on the missions
     # since; when the writer changed, the same seed agreed at every tick), and an old one with itself
-    result = runner.invoke(app, ["trace", "diff", "--behaviour", str(OLD_TRACE), str(trace)])
+    result = runner.invoke(app, ["trace", "diff", "--behaviour", str(old_trace), str(trace)])
     assert result.exit_code in (0, 1), result.output
     assert "behave the same" in result.output or "diverge at tick" in result.output, result.output
-    result = runner.invoke(app, ["trace", "diff", str(OLD_TRACE), str(OLD_TRACE)])
+    result = runner.invoke(app, ["trace", "diff", str(old_trace), str(old_trace)])
     assert result.exit_code == 0 and "agree at every tick" in result.output, result.output
 
 
 @pytest.mark.parametrize("command", [["trace", "stats"], ["trace", "view", "-o", "{tmp}/page.html"], ["replay"]])
-def test_the_trace_tools_read_an_old_trace(tmp_path, command):
+def test_the_trace_tools_read_an_old_trace(tmp_path, old_trace, command):
     args = [part.replace("{tmp}", str(tmp_path)) for part in command]
     at = 2 if args[0] == "trace" else 1
-    result = runner.invoke(app, [*args[:at], str(OLD_TRACE), *args[at:]])
+    result = runner.invoke(app, [*args[:at], str(old_trace), *args[at:]])
     if args[0] == "replay":  # open loop on JPEG frames a second apart: it parts from the recording, and says where
         assert result.exit_code == 1 and "the replay diverges at tick" in result.output, result.output
         assert "each line: the recording against the replay" in result.output

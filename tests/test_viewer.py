@@ -40,7 +40,7 @@ def test_the_trace_uses_foxglove_schemas_where_one_fits(run):
     assert data.schemas["/localization/pose"] == "foxglove.PoseInFrame"
     assert data.schemas["/sim/scene"] == "foxglove.SceneUpdate"
     assert data.schemas["/camera/image"] == "foxglove.CompressedImage"
-    assert data.schemas.get("/log", "foxglove.Log") == "foxglove.Log"  # a channel appears with its first message
+    assert data.schemas["/log"] == "foxglove.Log"
     scene = data.topic("/sim/scene")[0][1]
     ids = {e["id"] for e in scene["entities"]}
     assert {"walls/prior", "walls/hidden", "sites"} <= ids
