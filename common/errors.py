@@ -22,6 +22,10 @@ class Location:
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.col}"
 
+    def at(self, offset: int) -> Location:
+        """Where the character `offset` places into the value that starts here stands."""
+        return Location(self.file, self.line, self.col + offset)
+
 
 @dataclass(frozen=True)
 class Diagnostic:

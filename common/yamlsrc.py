@@ -8,6 +8,7 @@ line and column. Only the YAML core types are built; a tag such as ``!!python/ob
 from __future__ import annotations
 
 import os
+import re
 import stat
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,88 @@ class LList(list):
 
     loc: Location
     item_loc: list[Location]
+
+
+_LINE_BREAK = re.compile("\r\n|[\r\n\x85\u2028\u2029]")  # what YAML counts as a line break
+_ESCAPE_LENGTH = {"x": 4, "u": 6, "U": 10}  # a double-quoted escape's length in the source
+
+
+class ScalarLocation(Location):
+    """A string scalar whose characters do not stand one-to-one after its start (escapes, quotes
+    doubled, folded or block lines): `at` walks the source to find where a character came from."""
+
+    def __init__(self, file: str, line: int, col: int, source: str, start: int, style: str | None, value: str):
+        super().__init__(file, line, col)
+        object.__setattr__(self, "_scalar", (source, start, style, value))
+
+    def at(self, offset: int) -> Location:
+        source, start, style, value = self._scalar
+        index = _source_index(source, start, style, value, offset)
+        breaks = list(_LINE_BREAK.finditer(source, 0, index))
+        line_start = breaks[-1].end() if breaks else 0
+        return Location(self.file, len(breaks) + 1, index - line_start + 1)
+
+
+_ESCAPED = {
+    "t": "\t",
+    "n": "\n",
+    "r": "\r",
+    "0": "\0",
+    " ": " ",
+    "_": "\xa0",
+    "N": "\x85",
+    "L": "\u2028",
+    "P": "\u2029",
+}
+
+
+def _source_chars(source: str, start: int, style: str | None):
+    """Yield (character, source index, is_raw_blank) for the scalar's source text from its start."""
+    p = start
+    if style in ("|", ">"):  # the value starts on the line after the block indicator
+        found = _LINE_BREAK.search(source, start)
+        p = found.end() if found else len(source)
+    elif style in ("'", '"'):
+        p += 1
+    while p < len(source):
+        c = source[p]
+        if style in ("'", '"') and c == style and not (style == "'" and source.startswith("''", p)):
+            return
+        if style == '"' and c == "\\" and p + 1 < len(source):
+            code = source[p + 1]
+            if code in "\r\n":  # an escaped line break joins the lines
+                p += 2
+                continue
+            yield _ESCAPED.get(code, code), p, False
+            p += _ESCAPE_LENGTH.get(code, 2)
+        elif style == "'" and c == "'":
+            yield "'", p, False
+            p += 2
+        else:
+            yield c, p, c.isspace()
+            p += 1
+
+
+def _source_index(source: str, start: int, style: str | None, value: str, offset: int) -> int:
+    """The index in `source` of the value's character `offset`, for a scalar starting at `start`."""
+    chars = _source_chars(source, start, style)
+    pending = next(chars, None)
+    last = start
+    for i, v in enumerate(value[: offset + 1]):
+        if not v.isspace():
+            while pending is not None and pending[2]:  # blanks and line breaks that folded away
+                pending = next(chars, None)
+        elif pending is not None and not pending[2] and pending[0] != v:
+            if i == offset:
+                return pending[1]
+            continue  # a space a line fold made: it has no character of its own
+        if pending is None:
+            return min(last + 1, len(source))
+        last = pending[1]
+        if i == offset:
+            return last
+        pending = next(chars, None)
+    return last
 
 
 def loc_of(container: Any, key: Any, default: Location) -> Location:
@@ -80,8 +163,10 @@ def location_of_path(root: Any, path: tuple, default: Location, key: bool = Fals
 
 
 class _Converter:
-    def __init__(self, display: str, loader: Any):
+    def __init__(self, display: str, loader: Any, text: str = ""):
         self.display = display
+        self.text = text
+        self._line_starts: list[int] | None = None
         self.loader = loader
         self.errors: list[Diagnostic] = []
         self.count = 0
@@ -90,12 +175,26 @@ class _Converter:
     def loc(self, node: yaml.Node) -> Location:
         return Location(self.display, node.start_mark.line + 1, node.start_mark.column + 1)
 
-    def value_loc(self, node: yaml.Node) -> Location:
-        """Where a value's text starts: inside the quotes of a quoted scalar, so columns within it add up."""
+    def value_loc(self, node: yaml.Node, value: Any = None) -> Location:
+        """Where a value's text starts: inside the quotes of a quoted scalar; a string whose characters
+        do not stand one-to-one in the source gets a ScalarLocation, so columns within it add up."""
         loc = self.loc(node)
-        if isinstance(node, yaml.ScalarNode) and node.style in ("'", '"'):
-            return Location(loc.file, loc.line, loc.col + 1)
-        return loc
+        if not isinstance(node, yaml.ScalarNode):
+            return loc
+        quoted = node.style in ("'", '"')
+        inner = Location(loc.file, loc.line, loc.col + 1) if quoted else loc
+        spread = node.style in ("|", ">") or node.end_mark.line != node.start_mark.line
+        if isinstance(value, str) and (
+            spread or (quoted and node.end_mark.column - node.start_mark.column != len(value) + 2)
+        ):
+            start = self.line_starts()[node.start_mark.line] + node.start_mark.column
+            return ScalarLocation(inner.file, inner.line, inner.col, self.text, start, node.style, value)
+        return inner
+
+    def line_starts(self) -> list[int]:
+        if self._line_starts is None:
+            self._line_starts = [0, *(m.end() for m in _LINE_BREAK.finditer(self.text))]
+        return self._line_starts
 
     def fail(self, node: yaml.Node, kind: str, message: str, hint: str = "") -> None:
         self.errors.append(Diagnostic(self.loc(node), kind, message, hint))
@@ -149,10 +248,12 @@ class _Converter:
         out.item_loc = []
         for item in node.value:
             out.append(self.convert(item, depth + 1))
-            out.item_loc.append(self.value_loc(item))
+            out.item_loc.append(self.value_loc(item, out[-1]))
         return out
 
     def _mapping(self, node: yaml.MappingNode, depth: int) -> LMap:
+        own = {id(k) for k, _v in node.value if k.tag != "tag:yaml.org,2002:merge"}
+        merged: set[str] = set()  # keys a `<<:` brought: a key written after them overrides them
         try:
             self.loader.flatten_mapping(node)  # applies `<<:` merge keys
         except yaml.YAMLError as exc:
@@ -170,6 +271,11 @@ class _Converter:
                 self.fail(key_node, "yaml-key", "mapping keys must be plain names")
                 continue
             key = str(key) if not isinstance(key, str) else key
+            if key in merged:
+                del out[key]  # YAML's merge: the later value wins over a merged one
+                merged.discard(key)
+            if id(key_node) not in own:
+                merged.add(key)
             if key in out:
                 first = out.key_loc[key]
                 self.fail(
@@ -181,7 +287,7 @@ class _Converter:
                 continue
             out[key] = self.convert(value_node, depth + 1)
             out.key_loc[key] = self.loc(key_node)
-            out.val_loc[key] = self.value_loc(value_node)
+            out.val_loc[key] = self.value_loc(value_node, out[key])
         return out
 
 
@@ -262,7 +368,7 @@ def load_yaml_text(text: str, display: str) -> tuple[Any, list[Diagnostic]]:
             ]
         if node is None:
             return None, []
-        conv = _Converter(display, loader)
+        conv = _Converter(display, loader, text)
         data = conv.convert(node)
         return data, conv.errors
     finally:

@@ -21,6 +21,9 @@ _UNARY_OPS = (ast.Not, ast.USub, ast.UAdd)
 _BIN_OPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod)
 _CMP_OPS = (ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE)
 MAX_EXPRESSION_CHARS = 2000
+MAX_EXPRESSION_DEPTH = 60  # operators nested in one another (`not not ...`, `a + a + ...`)
+MAX_VALUE_ITEMS = 10_000  # the longest string or list an expression may make
+MAX_INT_BITS = 256  # the largest integer an expression may make (about 77 digits)
 
 
 class ExpressionError(Exception):
@@ -45,6 +48,52 @@ class Expression:
         return self.function(values)
 
 
+class ValueTooLarge(ValueError):
+    """An expression would make a value past MAX_VALUE_ITEMS or MAX_INT_BITS."""
+
+
+def _sized(value: Any) -> Any:
+    if isinstance(value, str | list | tuple) and len(value) > MAX_VALUE_ITEMS:
+        raise ValueTooLarge(
+            f"the expression makes a value of {len(value)} items; at most {MAX_VALUE_ITEMS} are allowed"
+        )
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > MAX_INT_BITS:
+        raise ValueTooLarge(f"the expression makes an integer of over {MAX_INT_BITS} bits")
+    return value
+
+
+def _add(a: Any, b: Any) -> Any:
+    return _sized(a + b)
+
+
+def _mul(a: Any, b: Any) -> Any:
+    if isinstance(a, int) and isinstance(b, int):
+        if a.bit_length() + b.bit_length() > MAX_INT_BITS + 1:
+            raise ValueTooLarge(f"the expression makes an integer of over {MAX_INT_BITS} bits")
+    else:
+        sequence, count = (a, b) if isinstance(a, str | list | tuple) else (b, a)
+        if (
+            isinstance(sequence, str | list | tuple)
+            and isinstance(count, int)
+            and len(sequence) * count > MAX_VALUE_ITEMS
+        ):
+            size = len(sequence) * count
+            raise ValueTooLarge(
+                f"the expression repeats a value to {size} items; at most {MAX_VALUE_ITEMS} are allowed"
+            )
+    return a * b
+
+
+def _mod(a: Any, b: Any) -> Any:
+    if isinstance(a, str | bytes):
+        raise ValueError("% on a string (formatting) is not allowed in a condition")
+    return a % b
+
+
+_BOUNDED = {ast.Add: "_add", ast.Mult: "_mul", ast.Mod: "_mod"}
+_BOUNDED_FUNCTIONS = {"_add": _add, "_mul": _mul, "_mod": _mod}
+
+
 Resolver = Callable[[str, str | None], Any]
 """Called as resolve(name, namespace): namespace is None for a plain key, or 'params' / 'args'.
 Returns ('key', actual_key) or ('const', value), or raises ExpressionError."""
@@ -56,9 +105,13 @@ def _dotted(node: ast.expr) -> tuple[str, str] | None:
     return None
 
 
+_ALLOWED_HINT = "use comparisons, and/or/not, + - * / // %, literals and key names"
+
+
 class _Checker(ast.NodeTransformer):
-    def __init__(self, resolve: Resolver):
+    def __init__(self, resolve: Resolver, source: str):
         self.resolve = resolve
+        self.source = source.encode("utf-8")  # ast columns count UTF-8 bytes
         self.keys: set[str] = set()
 
     def refuse(self, node: ast.AST, what: str, hint: str = "") -> None:
@@ -95,12 +148,36 @@ class _Checker(ast.NodeTransformer):
                 ast.Pow: "the ** operator",
             }
             what = names.get(type(node), f"'{type(node).__name__}'")
-            self.refuse(node, what, "use comparisons, and/or/not, + - * / // %, literals and key names")
+            self.refuse(node, what, _ALLOWED_HINT)
         return super().generic_visit(node)
 
     def visit_Constant(self, node: ast.Constant) -> ast.AST:
         if not isinstance(node.value, bool | int | float | str | type(None)):
             self.refuse(node, "this literal")
+        return node
+
+    def visit_BinOp(self, node: ast.BinOp) -> ast.AST:
+        """Check the operands, fold constant ones within the size bounds, and bound the rest at run time."""
+        if not isinstance(node.op, _BIN_OPS):  # located at the operator itself, not at the left operand
+            after_left = self.source[node.left.end_col_offset :]
+            at = node.left.end_col_offset + len(after_left) - len(after_left.lstrip(b" )"))
+            what = "the ** operator" if isinstance(node.op, ast.Pow) else f"the operator '{type(node.op).__name__}'"
+            raise ExpressionError(f"{what} is not allowed in a condition", at, _ALLOWED_HINT)
+        self.generic_visit(node)
+        if isinstance(node.op, ast.Mod) and isinstance(node.left, ast.Constant) and isinstance(node.left.value, str):
+            raise ExpressionError("% on a string (formatting) is not allowed in a condition", node.col_offset)
+        if isinstance(node.left, ast.Constant) and isinstance(node.right, ast.Constant):
+            try:
+                value = _apply(node.op, node.left.value, node.right.value)
+            except ValueTooLarge as exc:
+                raise ExpressionError(str(exc), node.col_offset, "use smaller constants") from None
+            except Exception:
+                value = _NOT_FOLDED
+            if value is not _NOT_FOLDED and isinstance(value, bool | int | float | str):
+                return ast.copy_location(ast.Constant(value), node)
+        if type(node.op) in _BOUNDED:
+            call = ast.Call(ast.Name(_BOUNDED[type(node.op)], ast.Load()), [node.left, node.right], [])
+            return ast.copy_location(call, node)
         return node
 
     def visit_Attribute(self, node: ast.Attribute) -> ast.AST:
@@ -123,21 +200,67 @@ class _Checker(ast.NodeTransformer):
         return ast.copy_location(lookup, node)
 
 
+def _char_offset(source: str, offset: int, utf8: bool = False) -> int:
+    """A parser's column as a character offset: ast columns count UTF-8 bytes, SyntaxError's characters."""
+    if not utf8:
+        return offset
+    return len(source.encode("utf-8")[:offset].decode("utf-8", "ignore"))
+
+
+def _check_depth(tree: ast.AST) -> None:
+    """Refuse a tree nested past MAX_EXPRESSION_DEPTH, found without recursion, at its deepest node."""
+    stack = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_EXPRESSION_DEPTH:
+            raise ExpressionError(
+                f"the condition nests operators more than {MAX_EXPRESSION_DEPTH} deep",
+                getattr(node, "col_offset", 0),
+                "split it into simpler conditions, or use and/or on a flat list",
+            )
+        stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
+
+
+_NOT_FOLDED = object()
+_PLAIN_OPERATORS = {
+    ast.Sub: lambda a, b: a - b,
+    ast.Div: lambda a, b: a / b,
+    ast.FloorDiv: lambda a, b: a // b,
+}
+
+
+def _apply(op: ast.operator, a: Any, b: Any) -> Any:
+    name = _BOUNDED.get(type(op))
+    return _BOUNDED_FUNCTIONS[name](a, b) if name else _PLAIN_OPERATORS[type(op)](a, b)
+
+
 def compile_expression(text: str, resolve: Resolver) -> Expression:
     """Check and compile `text`; raises ExpressionError with the offending offset."""
     if not isinstance(text, str) or not text.strip():
         raise ExpressionError("a condition must be a non-empty expression")
     if len(text) > MAX_EXPRESSION_CHARS:
         raise ExpressionError(f"the condition is longer than {MAX_EXPRESSION_CHARS} characters")
+    # A condition is one expression: line breaks (from a block or multi-line scalar) are spaces, and
+    # leading blanks are skipped; both keep every character where it was, so offsets still point right.
+    one_line = text.replace("\r", " ").replace("\n", " ")
+    indent = len(one_line) - len(one_line.lstrip())
+    source = one_line[indent:]
     try:
         with warnings.catch_warnings():  # Python's own warnings ("invalid decimal literal") are no help here
             warnings.simplefilter("ignore", SyntaxWarning)
-            tree = ast.parse(text.strip() if "\n" in text else text, mode="eval")
+            tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
-        offset = exc.offset - 1 if exc.offset else len(text.rstrip())  # 0: the text ended too soon
-        raise ExpressionError(f"syntax error in condition: {exc.msg}", offset) from None
-    checker = _Checker(resolve)
-    body = checker.visit(tree).body
+        offset = _char_offset(source, exc.offset - 1) if exc.offset else len(source.rstrip())  # 0: ended too soon
+        raise ExpressionError(f"syntax error in condition: {exc.msg}", indent + offset) from None
+    except (RecursionError, MemoryError):
+        raise ExpressionError("the condition is nested too deep to read", indent) from None
+    try:
+        _check_depth(tree)
+        checker = _Checker(resolve, source)
+        body = checker.visit(tree).body
+    except ExpressionError as exc:
+        exc.offset = indent + _char_offset(source, exc.offset, utf8=True)
+        raise
     lam = ast.Expression(
         ast.Lambda(
             args=ast.arguments(posonlyargs=[], args=[ast.arg("_v")], kwonlyargs=[], kw_defaults=[], defaults=[]),
@@ -145,5 +268,5 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
         )
     )
     ast.fix_missing_locations(lam)
-    function = eval(compile(lam, "<condition>", "eval"), {"__builtins__": {}})  # checked tree only
+    function = eval(compile(lam, "<condition>", "eval"), {"__builtins__": {}, **_BOUNDED_FUNCTIONS})  # checked tree
     return Expression(text, frozenset(checker.keys), function)

@@ -72,7 +72,15 @@ def parse_address(text: str) -> SerialAddress:
             values[key] = known[key](value)
         except ValueError:
             raise UserError.single("--hal", "bad-hal", f"serial option {key}={value!r} is not a number", hint) from None
+        low, high = _OPTION_RANGES[key]
+        if not low <= values[key] <= high:  # also refuses nan
+            raise UserError.single(
+                "--hal", "bad-hal", f"serial option {key}={value!r} is out of range", f"{key} is from {low} to {high}"
+            )
     return SerialAddress(parts.path, **values)
+
+
+_OPTION_RANGES = {"baud": (50, 10_000_000), "reconnect_s": (0.0, 3600.0), "hello_s": (0.01, 3600.0)}
 
 
 class BoardLink:

@@ -7,6 +7,7 @@ import sys
 import typer
 
 from ..common.errors import UserError, format_diagnostics
+from .crash_report import write_crash_report
 from . import cli_batch, cli_maps, cli_missions, cli_robot, cli_ros2, cli_run, cli_vision
 from .cli_trace import trace_app
 
@@ -24,11 +25,20 @@ cli_maps.register(app)
 
 
 def main() -> None:
+    """Run the command line: exit 2 with located errors for bad input, 3 with a crash report for a bug."""
     try:
         app()
     except UserError as exc:
         print(format_diagnostics(exc.diagnostics), file=sys.stderr)
         sys.exit(2)
+    except Exception as exc:  # a bug in shelterbot, not in the user's input: say so and keep the details
+        report = write_crash_report(exc)
+        print(
+            f"shelterbot: internal error ({type(exc).__name__}: {exc}).\n"
+            f"This is a bug in shelterbot, not in your files. The details are in {report}: please report it.",
+            file=sys.stderr,
+        )
+        sys.exit(3)
 
 
 if __name__ == "__main__":

@@ -376,5 +376,5 @@ class Nodes:
         try:
             return compile_expression(text, resolve)
         except ExpressionError as exc:
-            self.error(Location(loc.file, loc.line, loc.col + exc.offset), "bad-expression", exc.message, exc.hint)
+            self.error(loc.at(exc.offset), "bad-expression", exc.message, exc.hint)
             return None
