@@ -54,7 +54,8 @@ def test_a_huge_constant_value_is_refused_at_load_where_it_is_made(tmp_path):
     [("s + s", "a value of 16384 items"), ("n * n * n + 7", "an integer of over 256 bits")],
 )
 def test_a_set_that_grows_every_tick_stops_at_the_bound_with_an_error(tmp_path, expr, growth):
-    body = f"      - repeat:\n          times: 100\n          child:\n            set: {{{expr.split()[0]}: {{expr: {expr}}}}}\n"
+    key = expr.split()[0]
+    body = f"      - repeat:\n          times: 100\n          child:\n            set: {{{key}: {{expr: {expr}}}}}\n"
     done = shelterbot("run", str(mission(tmp_path, body)), "--hal", "clock", "--no-trace", timeout=60)
     said = " ".join((done.stdout + done.stderr).split())
     assert "no success" in said and growth in said, said
@@ -107,7 +108,9 @@ def test_a_condition_over_several_lines_runs(tmp_path):
 def test_a_key_after_a_yaml_merge_overrides_it_and_a_real_duplicate_is_still_refused(tmp_path):
     text = HEAD.replace(
         "  n: {type: int, default: 1}\n",
-        "  n: &d {type: int, default: 1}\n  m:\n    <<: *d\n    default: 2\n  k:\n    <<: [{type: int, default: 5}, *d]\n",
+        "  n: &d {type: int, default: 1}\n"
+        "  m:\n    <<: *d\n    default: 2\n"
+        "  k:\n    <<: [{type: int, default: 5}, *d]\n",
     )
     path = tmp_path / "merge.yaml"
     path.write_text(text + "      - condition: m == 2 and k == 5 and n == 1\n")

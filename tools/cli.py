@@ -7,9 +7,9 @@ import sys
 import typer
 
 from ..common.errors import UserError, format_diagnostics
-from .crash_report import write_crash_report
 from . import cli_batch, cli_maps, cli_missions, cli_robot, cli_ros2, cli_run, cli_vision
 from .cli_trace import trace_app
+from .crash_report import write_crash_report
 
 app = typer.Typer(
     name="shelterbot",
