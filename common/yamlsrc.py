@@ -227,6 +227,11 @@ class _Converter:
             except yaml.YAMLError as exc:
                 self.fail(node, "yaml-value", f"bad YAML value: {getattr(exc, 'problem', exc)}")
                 return None
+            except ValueError:  # an integer past Python's 4300-digit conversion limit
+                self.fail(
+                    node, "yaml-value", f"the number has {len(node.value)} digits: too large", "write a smaller number"
+                )
+                return None
             if isinstance(value, bytes):
                 self.fail(node, "yaml-value", "binary values are not allowed")
                 return None

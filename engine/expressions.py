@@ -154,6 +154,10 @@ class _Checker(ast.NodeTransformer):
     def visit_Constant(self, node: ast.Constant) -> ast.AST:
         if not isinstance(node.value, bool | int | float | str | type(None)):
             self.refuse(node, "this literal")
+        try:
+            _sized(node.value)
+        except ValueTooLarge as exc:
+            raise ExpressionError(str(exc).replace("the expression makes", "the literal is"), node.col_offset) from None
         return node
 
     def visit_BinOp(self, node: ast.BinOp) -> ast.AST:

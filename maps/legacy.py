@@ -35,6 +35,11 @@ class Token:
     line: int
     col: int
 
+    @property
+    def shown(self) -> str:
+        """The token as an error message quotes it: at most 40 characters."""
+        return self.text if len(self.text) <= 40 else f"{self.text[:37]}..."
+
 
 def _tokens(text: str, comments: bool) -> list[Token]:
     out = []
@@ -50,11 +55,11 @@ def _number(tok: Token, display: str) -> float:
         value = float(tok.text)
     except ValueError:
         raise UserError.single(
-            display, "map-syntax", f"expected a number, found '{tok.text}'", line=tok.line, col=tok.col
+            display, "map-syntax", f"expected a number, found '{tok.shown}'", line=tok.line, col=tok.col
         ) from None
     if not math.isfinite(value):
         raise UserError.single(
-            display, "map-syntax", f"'{tok.text}' is not a finite number", line=tok.line, col=tok.col
+            display, "map-syntax", f"'{tok.shown}' is not a finite number", line=tok.line, col=tok.col
         )
     return value
 
@@ -83,7 +88,7 @@ def load_maze_map(path: str | Path, goal_is_site: bool = True) -> tuple[ArenaMap
     if lines and len(lines[0][1]) == 1 and len(lines) > 1 and len(lines[1][1]) == 2:
         n, toks = lines.pop(0)
         notes.append(
-            f"{display}:{n}: the single value '{toks[0].text}' before the start line was set aside "
+            f"{display}:{n}: the single value '{toks[0].shown}' before the start line was set aside "
             "(not part of the lab maze format)"
         )
     if len(lines) < 3:
@@ -185,7 +190,7 @@ class _Parser:
     def expect(self, text: str) -> Token:
         tok = self.take(f"'{text}'")
         if tok.text != text:
-            raise self.error(f"expected '{text}', found '{tok.text}'", tok)
+            raise self.error(f"expected '{text}', found '{tok.shown}'", tok)
         return tok
 
     def number(self) -> float:
@@ -194,7 +199,7 @@ class _Parser:
     def integer(self) -> int:
         tok = self.take("a whole number")
         if not re.fullmatch(r"[+-]?\d+", tok.text):
-            raise self.error(f"expected a whole number, found '{tok.text}'", tok)
+            raise self.error(f"expected a whole number, found '{tok.shown}'", tok)
         return int(tok.text)
 
     def point(self) -> tuple[float, float]:
@@ -207,14 +212,14 @@ class _Parser:
         tok = self.take("a colour")
         name = tok.text.lower()
         if name not in COLOURS:
-            raise self.error(f"unknown colour '{tok.text}'", tok, f"colours: {', '.join(COLOURS)}")
+            raise self.error(f"unknown colour '{tok.shown}'", tok, f"colours: {', '.join(COLOURS)}")
         return name
 
     def indexed(self, count_name: str, body) -> list:
         """`count_name N  0 { ... } 1 { ... } ...` with each index in 0..N-1, each once."""
         tok = self.take(f"'{count_name}'")
         if tok.text != count_name:
-            raise self.error(f"expected '{count_name}', found '{tok.text}'", tok)
+            raise self.error(f"expected '{count_name}', found '{tok.shown}'", tok)
         count = self.integer()
         items: dict[int, object] = {}
         while self.peek() is not None and self.peek().text != "}":
@@ -235,7 +240,7 @@ class _Parser:
         while self.peek() is not None and self.peek().text != "}":
             tok = self.take()
             if tok.text not in handlers:
-                raise self.error(f"unknown field '{tok.text}'", tok, f"fields here: {', '.join(handlers)}")
+                raise self.error(f"unknown field '{tok.shown}'", tok, f"fields here: {', '.join(handlers)}")
             handlers[tok.text]()
 
 
@@ -309,9 +314,9 @@ def load_challenge_map(path: str | Path, goal_is_site: bool = True) -> tuple[Are
     while p.peek() is not None and p.peek().text != "}":
         tok = p.take()
         if tok.text not in sections:
-            raise p.error(f"unknown section '{tok.text}'", tok, f"sections: {', '.join(sections)}")
+            raise p.error(f"unknown section '{tok.shown}'", tok, f"sections: {', '.join(sections)}")
         if tok.text in seen:
-            raise p.error(f"section '{tok.text}' appears twice", tok)
+            raise p.error(f"section '{tok.shown}' appears twice", tok)
         seen[tok.text] = tok
         if tok.text in ("bottom_left", "top_right", "robot_start", "robot_goal"):
             found[tok.text] = p.point()

@@ -4,6 +4,7 @@ located message. Nothing else may come out of them (an uncaught exception is a f
 The board-protocol decoder is fuzzed in test_board.py."""
 
 import ast
+import math
 from pathlib import Path
 
 import pytest
@@ -11,7 +12,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from shelterbot.common.errors import UserError
-from shelterbot.engine.expressions import ExpressionError, compile_expression
+from shelterbot.engine.expressions import (
+    MAX_EXPRESSION_CHARS,
+    MAX_INT_BITS,
+    MAX_VALUE_ITEMS,
+    ExpressionError,
+    compile_expression,
+)
 from shelterbot.engine.loader import load_mission
 from shelterbot.maps.io import load_map
 from shelterbot.maps.legacy import load_challenge_map, load_maze_map
@@ -243,3 +250,52 @@ def test_a_torn_or_corrupt_trace_reads_as_far_as_it_goes(tmp_path, a_trace, cut,
     trace = read_trace(path)
     if bytes(data) != a_trace:
         assert not trace.complete or flips  # a cut file is never taken for a whole one
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    parts=st.lists(
+        st.tuples(
+            st.sampled_from(["not ", "-", "+", "(", ")", "a + ", "a * ", "'ab' * ", "9" * 40, " * 10"]),
+            st.integers(0, 700),
+        ),
+        min_size=1,
+        max_size=4,
+    )
+)
+def test_deep_or_huge_expressions_are_refused_or_stay_bounded(parts):
+    text = ("".join(piece * count for piece, count in parts) + " a")[:MAX_EXPRESSION_CHARS]
+    try:
+        expression = compile_expression(text, _resolve)
+    except ExpressionError as exc:
+        assert exc.message and 0 <= exc.offset <= len(text)
+        return
+    try:
+        value = expression({"a": 1, "b": 2.0, "lost": False, "blocks_stored": 4})
+    except (TypeError, ZeroDivisionError, ValueError, OverflowError):
+        return
+    assert not isinstance(value, str) or len(value) <= MAX_VALUE_ITEMS
+    assert not isinstance(value, int) or value.bit_length() <= MAX_INT_BITS
+
+
+HOSTILE_NUMBERS = ["nan", ".nan", ".inf", "-.inf", "1e400", "-0", "1e-320", "9" * 5000, "0x1p3", "1_000", "-5"]
+
+
+@settings(max_examples=120, deadline=None)
+@given(field=st.sampled_from(["duration_s", "deploy_before_end_s"]), number=st.sampled_from(HOSTILE_NUMBERS))
+def test_hostile_numbers_in_a_mission_load_finite_or_are_refused_with_a_location(tmp_path_factory, field, number):
+    text = SEEDS["mission"].replace(
+        "duration_s: 120", "duration_s: 120" if field != "duration_s" else f"duration_s: {number}"
+    )
+    text = text.replace(
+        "deploy_before_end_s: 20",
+        f"deploy_before_end_s: {number}" if field != "duration_s" else "deploy_before_end_s: 20",
+    )
+    path = tmp_path_factory.mktemp("numbers") / "m.yaml"
+    path.write_text(text)
+    try:
+        mission = load_mission(path)
+    except UserError as exc:
+        assert all(d.location.line >= 1 for d in exc.diagnostics)
+        return
+    assert math.isfinite(mission.round.duration_s) and math.isfinite(mission.round.deploy_before_end_s)

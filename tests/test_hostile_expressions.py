@@ -145,3 +145,30 @@ def test_an_internal_error_exits_3_with_a_crash_report(monkeypatch, capsys, tmp_
     assert "internal error (RuntimeError: a bug)" in err and "Traceback" not in err
     (report,) = tmp_path.glob("shelterbot-crash-*.txt")
     assert str(report) in err and "RuntimeError: a bug" in report.read_text()
+
+
+def test_render_never_replaces_its_input_or_a_users_file_but_redraws_its_own(tmp_path):
+    from shutil import copy
+
+    from typer.testing import CliRunner
+
+    from shelterbot.tools.cli import app
+
+    runner = CliRunner()
+    own = tmp_path / "m.txt"
+    copy(Path(__file__).parent.parent / "missions" / "examples" / "patrol.yaml", own)
+    before = own.read_bytes()
+    assert runner.invoke(app, ["render", str(own), "-o", str(own)]).exit_code == 2 and own.read_bytes() == before
+    notes = tmp_path / "notes.dot"
+    notes.write_text("my graph")
+    refused = runner.invoke(app, ["render", str(own), "-o", str(notes)])
+    assert refused.exit_code == 2 and "--force" in refused.stderr and notes.read_text() == "my graph"
+    for name in ("tree.txt", "tree.dot"):
+        for _ in range(2):  # its own drawing may be drawn again
+            assert runner.invoke(app, ["render", str(own), "-o", str(tmp_path / name)]).exit_code == 0
+
+
+def test_an_output_in_a_folder_that_refuses_files_is_refused_up_front(tmp_path):
+    done = shelterbot("sim", "--duration", "1", "--trace", "/proc/run.mcap")
+    assert done.returncode == 2 and "cannot create a file in /proc" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr

@@ -147,19 +147,27 @@ def render(
     file: Annotated[Path, typer.Argument(help="mission file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help=".txt .dot .svg .png or .pdf")] = None,
     overrides: SetOption = None,
+    force: Annotated[bool, typer.Option("--force", help="replace an existing file shelterbot did not write")] = False,
 ) -> None:
     """Draw a mission's tree: unicode text, or DOT / SVG / PNG by the output's extension."""
     from ..engine.loader import load_mission, parse_overrides
+    from .outputs import claim_output, write_atomically
     from .render import render as draw
 
     try:
-        text = draw(load_mission(file, parse_overrides(overrides or [])), output)
+        if output is not None:
+            claim_output(output, "-o", [file], force)
+        content = draw(load_mission(file, parse_overrides(overrides or [])), output)
     except UserError as exc:
         raise fail(exc) from None
-    if text is not None:
-        print(text)
+    if output is None:
+        print(content)
+        return
+    if isinstance(content, str):
+        write_atomically(output, lambda tmp: tmp.write_text(content, encoding="utf-8"))
     else:
-        err.print(f"wrote {output}", highlight=False)
+        write_atomically(output, lambda tmp: tmp.write_bytes(content))
+    err.print(f"wrote {output}", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -4,6 +4,7 @@ or recorded is replaced by mistake, and written through a temporary file that is
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -37,6 +38,13 @@ def claim_output(path: Path, option: str, inputs: Iterable[Path] = (), force: bo
         raise _refuse(where, "bad-output", f"the folder {folder} does not exist", "create it first")
     if not os.access(folder, os.W_OK):
         raise _refuse(where, "bad-output", f"the folder {folder} cannot be written to")
+    try:  # a folder may say it is writable and still refuse files (/proc, a read-only mount)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise _refuse(
+            where, "bad-output", f"cannot create a file in {folder}: {exc.strerror}", "write elsewhere"
+        ) from None
     resolved = path.resolve()
     for source in inputs:
         if Path(source).resolve() == resolved and not force:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+import struct
+import zlib
 from pathlib import Path
 
 from ..common.errors import UserError
@@ -77,7 +79,7 @@ def dot_graph(mission: Mission):
     the text render (names as the mission gives them, settings in words)."""
     import pydot
 
-    graph = pydot.Dot(_quoted(mission.name), graph_type="digraph", ordering="out")
+    graph = pydot.Dot(_quoted(mission.name), graph_type="digraph", ordering="out", comment="drawn by shelterbot")
     graph.set_node_defaults(fontname="Helvetica", fontsize="10", style="filled")
     counter = [0]
 
@@ -103,26 +105,34 @@ def _quoted(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def render(mission: Mission, out: Path | None) -> str | None:
-    """Text to print when `out` is None; otherwise writes `out` by its extension."""
+def render(mission: Mission, out: Path | None) -> str | bytes:
+    """The text to print when `out` is None; otherwise the content of `out`, by its extension."""
     if out is None:
         return unicode_tree(mission.tree)
     suffix = out.suffix.lower()
     if suffix in (".txt", ""):
-        out.write_text(unicode_tree(mission.tree) + "\n", encoding="utf-8")
-        return None
+        return f"{mission.name}: drawn by shelterbot render\n" + unicode_tree(mission.tree) + "\n"
+    if suffix not in (".dot", ".gv", ".svg", ".png", ".pdf"):
+        raise UserError.single(
+            str(out), "bad-format", f"cannot render to '{suffix}'", "use .txt, .dot, .svg, .png or .pdf"
+        )
     graph = dot_graph(mission)
     if suffix in (".dot", ".gv"):
-        out.write_text(graph.to_string(), encoding="utf-8")
-        return None
-    if suffix in (".svg", ".png", ".pdf"):
-        if shutil.which("dot") is None:
-            raise UserError.single(
-                str(out),
-                "graphviz-missing",
-                f"writing {suffix} needs Graphviz's `dot` program, which is not installed",
-                "install it (Debian: apt-get install graphviz), or write .dot or .txt",
-            )
-        out.write_bytes(graph.create(format=suffix[1:]))
-        return None
-    raise UserError.single(str(out), "bad-format", f"cannot render to '{suffix}'", "use .txt, .dot, .svg, .png or .pdf")
+        return graph.to_string()
+    if shutil.which("dot") is None:
+        raise UserError.single(
+            str(out),
+            "graphviz-missing",
+            f"writing {suffix} needs Graphviz's `dot` program, which is not installed",
+            "install it (Debian: apt-get install graphviz), or write .dot or .txt",
+        )
+    drawn = graph.create(format=suffix[1:])
+    return _png_with_mark(drawn) if suffix == ".png" else drawn
+
+
+def _png_with_mark(png: bytes) -> bytes:
+    """The PNG with a tEXt chunk after its header saying shelterbot drew it (so -o may replace it later)."""
+    text = b"Software\x00shelterbot render"
+    chunk = struct.pack(">I", len(text)) + b"tEXt" + text + struct.pack(">I", zlib.crc32(b"tEXt" + text))
+    header_end = 8 + 4 + 4 + 13 + 4  # signature, then the IHDR chunk: length, type, 13 bytes, CRC
+    return png[:header_end] + chunk + png[header_end:]
