@@ -41,9 +41,12 @@ class Token:
         return self.text if len(self.text) <= 40 else f"{self.text[:37]}..."
 
 
+_LINES = re.compile(r"\r\n|\r|\n")
+
+
 def _tokens(text: str, comments: bool) -> list[Token]:
     out = []
-    for n, raw in enumerate(text.splitlines(), start=1):
+    for n, raw in enumerate(_LINES.split(text), start=1):  # not splitlines(): \v, \f and U+2028 end no line
         line = raw.split("#", 1)[0] if comments else raw
         for m in re.finditer(r"\S+", line):
             out.append(Token(m.group(0), n, m.start() + 1))
@@ -82,7 +85,7 @@ def load_maze_map(path: str | Path, goal_is_site: bool = True) -> tuple[ArenaMap
     path = Path(path)
     display = str(path)
     text = read_text(path, display, MAX_MAP_BYTES)
-    lines = [(n, [t for t in _tokens(raw, False)]) for n, raw in enumerate(text.splitlines(), start=1)]
+    lines = [(n, [t for t in _tokens(raw, False)]) for n, raw in enumerate(_LINES.split(text), start=1)]
     lines = [(n, [Token(t.text, n, t.col) for t in toks]) for n, toks in lines if toks]
     notes = []
     if lines and len(lines[0][1]) == 1 and len(lines) > 1 and len(lines[1][1]) == 2:

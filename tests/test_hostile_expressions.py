@@ -172,3 +172,19 @@ def test_an_output_in_a_folder_that_refuses_files_is_refused_up_front(tmp_path):
     done = shelterbot("sim", "--duration", "1", "--trace", "/proc/run.mcap")
     assert done.returncode == 2 and "cannot create a file in /proc" in done.stderr, done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_form_feed_vertical_tab_and_line_separator_end_no_line_in_a_legacy_map(tmp_path):
+    from shelterbot.maps.legacy import load_challenge_map
+
+    source = Path(__file__).parent.parent.parent / "shared" / "reference" / "legacy-maps" / "challenge_2015.txt"
+    if not source.exists():
+        source = Path("/tmp/shared/reference/legacy-maps/challenge_2015.txt")
+    lines = source.read_text().split("\n")
+    lines[1:1] = ["# a note \x0b with a vertical tab, \x0c a form feed and \u2028 a line separator", "", "stray"]
+    path = tmp_path / "odd.txt"
+    path.write_text("\n".join(lines))
+    with pytest.raises(UserError) as caught:
+        load_challenge_map(path)
+    where = caught.value.diagnostics[0].location
+    assert (where.line, where.col) == (4, 1) and "stray" in caught.value.diagnostics[0].message
