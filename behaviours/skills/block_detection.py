@@ -127,8 +127,11 @@ def detect_blocks(
     scale = (camera.width * camera.height) / (160 * 120)
     min_area = max(1, int(vision.min_area * scale))
     masks, faint = _masks(rgb, vision)
-    blobs = [b for b in _blobs(masks, faint, vision, min_area, scale) if _block_shaped(b, camera, scale)]
-    blobs = _without_fragments(blobs, round(5 * math.sqrt(scale)), 4 * min_area)
+    blobs, background = [], []
+    for blob in _blobs(masks, faint, vision, min_area, scale):
+        (blobs if _block_shaped(blob, camera, scale) else background).append(blob)
+    gap = round(5 * math.sqrt(scale))
+    blobs = [b for b in _without_fragments(blobs, gap, 4 * min_area) if not _piece_of_stripe(b, background, gap)]
     if depth is None:  # no depth to measure a blob's height by: balls are told by their shape
         blobs = _without_markers(blobs)
     c = vision.c_rad_per_px * 160 / camera.width
@@ -241,6 +244,19 @@ def _inside(small: _Blob, big: _Blob) -> float:
     w = min(small.x + small.w, big.x + big.w) - max(small.x, big.x)
     h = min(small.y + small.h, big.y + big.h) - max(small.y, big.y)
     return max(w, 0) * max(h, 0) / (small.w * small.h)
+
+
+def _piece_of_stripe(blob: _Blob, background: list[_Blob], gap: int) -> bool:
+    """Whether the blob is a piece of a stripe cut by something in front: beside a blob of its colour
+    left out as background, wider than tall and three times as wide, within `gap` columns of it, its
+    centre within the rows the stripe spans."""
+    for stripe in background:
+        if stripe.colour != blob.colour or stripe.w <= stripe.h or stripe.w < 3 * blob.w:
+            continue
+        apart = max(stripe.x - (blob.x + blob.w), blob.x - (stripe.x + stripe.w))
+        if apart <= gap and stripe.y <= blob.v <= stripe.y + stripe.h:
+            return True
+    return False
 
 
 def _without_fragments(blobs: list[_Blob], gap: int, small: int) -> list[_Blob]:
