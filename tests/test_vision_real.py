@@ -121,3 +121,27 @@ def test_a_block_in_a_bottom_corner_is_found_but_a_stripe_cut_by_the_side_is_not
     stripe = floor()
     cv2.rectangle(stripe, (110, 40), (159, 55), BLUE, -1)
     assert detect(stripe) == []
+
+
+def test_two_touching_blocks_of_one_colour_split_at_their_neck_but_a_band_does_not():
+    image = floor()
+    box = np.array([[40, 70], [62, 68], [64, 92], [42, 94]])  # two cubes, each turned a little, touching
+    cv2.fillPoly(image, [box, box + np.array([24, 2])], RED)
+    found = detect(image)
+    assert sorted(d.colour for d in found) == ["red", "red"], [d.box for d in found]
+    assert found[0].box[2] <= found[1].box[0] + 2 or found[1].box[2] <= found[0].box[0] + 2  # side by side
+    band = floor()
+    cv2.rectangle(band, (40, 70), (99, 93), RED, -1)  # as wide, no neck: one thing
+    assert len(detect(band)) <= 1
+
+
+def test_a_piece_of_a_wall_stripe_seen_past_something_in_front_is_not_a_block():
+    image = floor()
+    cv2.rectangle(image, (0, 30), (70, 46), BLUE, -1)  # the stripe goes behind a white card...
+    cv2.rectangle(image, (71, 30), (100, 60), (225, 225, 220), -1)
+    cv2.rectangle(image, (104, 37), (108, 42), BLUE, -1)  # ...shows past it...
+    cv2.rectangle(image, (109, 28), (118, 50), (225, 225, 220), -1)  # ...behind a post...
+    cv2.rectangle(image, (119, 30), (159, 46), BLUE, -1)  # ...and goes on to the side
+    assert detect(image) == []
+    cv2.rectangle(image, (104, 70), (111, 77), BLUE, -1)  # a block on the floor below it is one
+    assert [d.box[1] >= 68 for d in detect(image)] == [True]

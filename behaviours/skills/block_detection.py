@@ -131,7 +131,8 @@ def detect_blocks(
     for blob in _blobs(masks, faint, vision, min_area, scale):
         (blobs if _block_shaped(blob, camera, scale) else background).append(blob)
     gap = round(5 * math.sqrt(scale))
-    blobs = [b for b in _without_fragments(blobs, gap, 4 * min_area) if not _piece_of_stripe(b, background, gap)]
+    blobs = [b for b in _without_fragments(blobs, gap, 4 * min_area) if not _piece_of_stripe(b, background, 3 * gap)]
+    blobs = [part for b in blobs for part in _side_by_side(b, camera.height)]
     if depth is None:  # no depth to measure a blob's height by: balls are told by their shape
         blobs = _without_markers(blobs)
     c = vision.c_rad_per_px * 160 / camera.width
@@ -244,6 +245,50 @@ def _inside(small: _Blob, big: _Blob) -> float:
     w = min(small.x + small.w, big.x + big.w) - max(small.x, big.x)
     h = min(small.y + small.h, big.y + big.h) - max(small.y, big.y)
     return max(w, 0) * max(h, 0) / (small.w * small.h)
+
+
+SIDE_BY_SIDE = 1.5  # a cube's face seen at 45 degrees is 1.41 times as wide as tall; two side by side, 2
+NECK = 0.9  # where two cubes touch, the blob is at most this share of their height, and 2 px less (tape has no neck)
+
+
+def _side_by_side(blob: _Blob, rows: int) -> list[_Blob]:
+    """A blob SIDE_BY_SIDE or more times as wide as tall, its whole height in view, with a neck in its
+    middle half (a column lower than NECK of the height on both sides) is two blocks of one colour side
+    by side: split it at the neck (a stack of one colour stays one blob, as does a stripe)."""
+    if blob.y == 0 or blob.y + blob.h >= rows or blob.w < SIDE_BY_SIDE * blob.h:
+        return [blob]
+    heights = np.count_nonzero(blob.mask, axis=0)
+    lo, hi = blob.w // 4, blob.w - blob.w // 4
+    neck = lo + int(np.argmin(heights[lo:hi]))
+    sides = min(heights[:neck].max(), heights[neck + 1 :].max())
+    if heights[neck] > min(NECK * sides, sides - 2):
+        return [blob]
+    return [part for part in (_columns(blob, 0, neck), _columns(blob, neck + 1, blob.w)) if part is not None]
+
+
+def _columns(blob: _Blob, x0: int, x1: int) -> _Blob | None:
+    """The part of the blob in its columns x0 to x1, as a blob of its own."""
+    mask = blob.mask[:, x0:x1]
+    rows, cols = np.nonzero(mask)
+    if rows.size == 0:
+        return None
+    y0, y1 = int(rows.min()), int(rows.max()) + 1
+    u, v = blob.x + x0 + float(cols.mean()), blob.y + float(rows.mean())
+    part = _Blob(
+        blob.colour,
+        mask[y0:y1],
+        blob.x + x0,
+        blob.y + y0,
+        x1 - x0,
+        y1 - y0,
+        int(rows.size),
+        u,
+        v,
+        blob.share,
+        blob.halo,
+    )
+    part.solidity = blob.solidity
+    return part
 
 
 def _piece_of_stripe(blob: _Blob, background: list[_Blob], gap: int) -> bool:
