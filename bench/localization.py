@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -77,6 +79,37 @@ def run(
     return np.array(errors), np.array(times)
 
 
+BUSY = "import time\nend = time.time() + 120\nwhile time.time() < end:\n    pass\n"  # bounded: 2 minutes at most
+
+
+def load_timing(arena, seconds: float) -> dict:
+    """Median document-model update, idle and beside a process keeping a core busy (started and
+    stopped here), for the fused kernel ("fused") and, as the baseline, the ray casts and numpy
+    ("baseline", the path before the fused kernel)."""
+    import shelterbot.behaviours.skills.localization as localization
+
+    fused = localization.compiled_kernels
+    out = {}
+    for path, choice in (("fused", fused), ("baseline", lambda: False)):
+        localization.compiled_kernels = choice
+        try:
+            run(arena, "document", 3.0, seed=0)  # warm up: compile or load the kernels
+            idle = float(np.median(run(arena, "document", seconds, seed=0)[1])) * 1e3
+            busy_process = subprocess.Popen([sys.executable, "-c", BUSY])
+            try:
+                time.sleep(0.3)
+                busy = float(np.median(run(arena, "document", seconds, seed=0)[1])) * 1e3
+            finally:
+                busy_process.kill()
+                busy_process.wait()
+        finally:
+            localization.compiled_kernels = fused
+        out[path] = {"idle_ms": round(idle, 3), "busy_ms": round(busy, 3), "busy_to_idle": round(busy / idle, 2)}
+    out["fused_to_baseline_idle"] = round(out["fused"]["idle_ms"] / out["baseline"]["idle_ms"], 3)
+    out["fused_to_baseline_busy"] = round(out["fused"]["busy_ms"] / out["baseline"]["busy_ms"], 3)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer arenas and shorter tours")
@@ -135,6 +168,13 @@ def main() -> None:
     figures["kidnap_found_ratio_to_baseline"] = round(
         figures["kidnap_with_check"]["rate"] / max(figures["kidnap_without_check"]["rate"], 1 / n_kidnap), 3
     )
+    figures["update_under_load"] = load_timing(arenas[0], 20.0 if opts.quick else 60.0)
+    for path in ("fused", "baseline"):
+        f = figures["update_under_load"][path]
+        print(
+            f"{path:9s} document update {f['idle_ms']:.2f} ms idle (target 1 ms), {f['busy_ms']:.2f} ms beside a"
+            f" busy process ({f['busy_to_idle']:.2f}x, target 1.5x)"
+        )
     ratio = figures["likelihood"]["update_ms_1000"] / max(figures["document"]["update_ms_1000"], 1e-9)
     figures["likelihood_to_document_update_ratio"] = round(ratio, 3)
     print(json.dumps(figures))

@@ -177,6 +177,11 @@ class OccupancyGrid:
         return np.minimum(t * np.float32(self.resolution), reach.ravel()).reshape(shape)
 
 
+def compiled_kernels() -> bool:
+    """Whether numba is here to compile the kernels (it is a dependency; without it numpy runs)."""
+    return _cast_kernel() is not None
+
+
 @functools.cache
 def _cast_kernel():  # compiled on first use: importing this module does not import numba
     """Sphere tracing compiled by numba: the same steps as `cast_numpy`, one ray at a time."""

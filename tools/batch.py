@@ -177,10 +177,16 @@ def _one_numba_thread() -> None:
     numba.set_num_threads(1)
 
 
+ROUNDS_PER_WORKER = 50  # a worker process is renewed after this many rounds (bounds what any leak could hold)
+
+
 def run_local(jobs: list[Job], workers: int, on_done: Callable[[dict], None]) -> list[dict]:
-    """Run the jobs over a local process pool, one fresh process per run."""
+    """Run the jobs over a local process pool; a worker runs round after round (each round is a pure
+    function of its job: a reused worker writes the same trace as a fresh one)."""
     rows = []
-    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1, initializer=_one_numba_thread) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, max_tasks_per_child=ROUNDS_PER_WORKER, initializer=_one_numba_thread
+    ) as pool:
         futures = [pool.submit(run_job, job) for job in jobs]
         try:
             for future in as_completed(futures):

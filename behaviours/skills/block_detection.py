@@ -19,7 +19,7 @@ that a painted 5 cm cube passes and the background does not:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -119,11 +119,40 @@ class _Blob:
     round_fit: float = 0.0  # overlap of the blob and its fitted ellipse
 
 
+WORK_PIXELS = 240 * 180  # a larger frame is detected on a copy shrunk by a whole factor to at most this
+
+
 def detect_blocks(
     rgb: np.ndarray, depth: np.ndarray | None, camera: CameraSpec, vision: VisionSpec
 ) -> list[BlockDetection]:
     """Every blob that passes the shape checks, as a block with its distance; sorted largest first,
-    so the first is the closest block."""
+    so the first is the closest block. Boxes, centroids and areas are in the frame's own pixels."""
+    step = 1
+    while (camera.width // step) * (camera.height // step) > WORK_PIXELS:
+        step += 1
+    if step == 1:
+        return _detect(rgb, depth, camera, vision)
+    width, height = camera.width // step, camera.height // step
+    small = cv2.resize(rgb[: height * step, : width * step], (width, height), interpolation=cv2.INTER_AREA)
+    small_depth = (
+        None if depth is None else np.ascontiguousarray(depth[step // 2 :: step, step // 2 :: step][:height, :width])
+    )
+    found = _detect(small, small_depth, camera.at_resolution(width, height), vision)
+    return [_in_frame_pixels(d, step) for d in found]
+
+
+def _in_frame_pixels(detection: BlockDetection, step: int) -> BlockDetection:
+    x0, y0, x1, y1 = detection.box
+    return replace(
+        detection,
+        u=(detection.u + 0.5) * step - 0.5,
+        v=(detection.v + 0.5) * step - 0.5,
+        area=detection.area * step * step,
+        box=(x0 * step, y0 * step, x1 * step, y1 * step),
+    )
+
+
+def _detect(rgb: np.ndarray, depth: np.ndarray | None, camera: CameraSpec, vision: VisionSpec) -> list[BlockDetection]:
     scale = (camera.width * camera.height) / (160 * 120)
     min_area = max(1, int(vision.min_area * scale))
     masks, faint = _masks(rgb, vision)

@@ -24,7 +24,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from ...maps.grid import OccupancyGrid
+from ...maps.grid import OccupancyGrid, compiled_kernels
+from .range_model import document_log_likelihood
 
 ROBOT_CLEARANCE_M = 0.19
 
@@ -285,6 +286,9 @@ class ParticleFilter:
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
         p = self.params
         if p.model == "document":
+            if compiled_kernels():  # one fused pass, bit for bit the numpy lines below
+                reach = np.minimum(beams.max_range.max(), beams.range + (p.max_deviation_m + CAST_MARGIN_M))
+                return document_log_likelihood(self.grid, particles, beams, reach, p.max_deviation_m, p.alpha)
             expected = self._expected(particles, beams, beyond=p.max_deviation_m + CAST_MARGIN_M)
             dev = np.minimum(np.abs(expected - beams.range), p.max_deviation_m)
             sq = (dev**2).sum(axis=1)  # capped: one reading off an unmapped wall must not outvote the rest

@@ -1,0 +1,101 @@
+"""The fast paths give what the plain ones give: the fused document-model kernel bit for bit, on any
+number of threads; the thread choice follows the faster count; vision on a large frame reports in
+its own pixels what the detector finds on the shrunk copy."""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from shelterbot.behaviours.skills import localization
+from shelterbot.behaviours.skills.block_detection import detect_blocks
+from shelterbot.behaviours.skills.localization import CAST_MARGIN_M, Beams, LocalizationParams, ParticleFilter
+from shelterbot.behaviours.skills.range_model import document_log_likelihood
+from shelterbot.common.thread_choice import EXPLORE_EVERY, ThreadChoice
+from shelterbot.hal.profiles import load_profile
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.generate import generate_arena
+from shelterbot.maps.grid import OccupancyGrid
+from shelterbot.maps.io import load_map
+
+
+def random_beams(rng: np.random.Generator, n: int) -> Beams:
+    cones = np.where(rng.random(n) < 0.6, 0.2, 0.0)  # sonars have a cone, depth fiducials none
+    return Beams(
+        rng.uniform(-0.1, 0.1, n),
+        rng.uniform(-0.1, 0.1, n),
+        rng.uniform(-3, 3, n),
+        rng.uniform(0.05, 3.2, n),
+        np.full(n, 3.5),
+        cones,
+    )
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_fused_kernel_weighs_particles_bit_for_bit_as_the_numpy_path(monkeypatch, threads):
+    arena = load_map()[0]
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    pf = ParticleFilter(grid, LocalizationParams(particles=1000), np.random.default_rng(1))
+    pf.reset_at((arena.start.x, arena.start.y, arena.start.theta), spread_xy=0.6, spread_theta=1.5)
+    rng = np.random.default_rng(7)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for n in range(2, 13):  # up to max_beams: numpy sums 8 and more pairwise
+            beams = random_beams(rng, n)
+            p = pf.params
+            reach = np.minimum(beams.max_range.max(), beams.range + (p.max_deviation_m + CAST_MARGIN_M))
+            fused = document_log_likelihood(grid, pf.particles, beams, reach, p.max_deviation_m, p.alpha)
+            monkeypatch.setattr(localization, "compiled_kernels", lambda: False)
+            plain = pf.log_likelihood(pf.particles, beams)
+            monkeypatch.undo()
+            assert np.array_equal(fused, plain), n
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+def test_the_thread_choice_drops_first_calls_uses_the_faster_count_and_keeps_trying_the_other():
+    choice = ThreadChoice(2)
+    times = {1: 2.0, 2: 1.0}
+    picked = []
+    for _ in range(4 * EXPLORE_EVERY):
+        count = choice.choose()
+        picked.append(count)
+        choice.record(count, 100.0 if len(picked) <= 2 else times[count])  # the first calls compile
+    assert picked[:4] == [1, 1, 2, 2] or picked[:3] == [1, 1, 2]
+    assert picked[-EXPLORE_EVERY:].count(2) >= EXPLORE_EVERY - 1  # two threads are faster here...
+    times = {1: 2.0, 2: 6.0}  # ...until the other core gets busy
+    for _ in range(6 * EXPLORE_EVERY):
+        count = choice.choose()
+        choice.record(count, times[count])
+        picked.append(count)
+    assert picked[-EXPLORE_EVERY:].count(1) >= EXPLORE_EVERY - 1
+    assert 2 in picked[-3 * EXPLORE_EVERY :]  # still tried now and then
+
+
+def test_a_640x480_frame_is_detected_on_a_shrunk_copy_and_reported_in_its_own_pixels():
+    profile = load_profile("rss2015")
+    arena = generate_arena(11).model_copy(update={"blocks": []})
+    hals = {size: make_sim_hal(arena, profile, 1, camera_size=size) for size in ((160, 120), (640, 480))}
+    world = hals[(160, 120)].world
+    for i, j in np.argwhere(world.grid.distance > 0.3)[::5]:  # a pose with 1.7 m of floor ahead
+        x, y = world.grid.cell_centre(i, j)
+        if all(world.segments.cast(x, y, a, 1.7) >= 1.7 for a in (-0.25, 0.0, 0.25)):
+            break
+    for distance, bearing, colour in ((0.7, 0.2, "red"), (1.0, -0.15, "green"), (1.4, 0.0, "blue")):
+        found = {}
+        for size, hal in hals.items():
+            hal.world.set_pose(float(x), float(y), 0.0)
+            for block in list(hal.world.blocks.values()):
+                hal.world.remove_block(block)
+            cam = hal.world.to_world(profile.camera.x, 0.0)
+            hal.world.add_block(
+                cam[0] + distance * math.cos(bearing), cam[1] + distance * math.sin(bearing), colour, 1, 0.3
+            )
+            frame = hal.devices["camera"].read()
+            (found[size],) = detect_blocks(frame.rgb, frame.depth, frame.spec, profile.vision)
+        small, large = found[(160, 120)], found[(640, 480)]
+        assert large.colour == colour and abs(large.bearing - bearing) < math.radians(2)
+        assert abs(large.ground_range - distance) < 0.05 * distance
+        assert abs(large.u / 4 - small.u) < 1.5 and abs(large.v / 4 - small.v) < 1.5  # in the large frame's pixels
+        assert abs(large.area / 16 - small.area) < 0.35 * small.area
