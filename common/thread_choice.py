@@ -44,12 +44,15 @@ class ThreadChoice:
         self.seconds[count] = seconds if old is None else old + SMOOTHING * (seconds - old)
 
     def run(self, kernel: Callable[..., Any], *args: Any) -> Any:
-        """Call `kernel(*args)` on the chosen number of numba threads, and time it."""
+        """Call `kernel(*args)` on the chosen number of numba threads (at most the process's own
+        setting: a batch worker's one thread stays one), and time it."""
         import numba
 
-        count = self.choose()
         before = numba.get_num_threads()
-        numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
+        if before == 1:
+            return kernel(*args)
+        count = self.choose()
+        numba.set_num_threads(min(count, before))
         start = time.perf_counter()
         try:
             return kernel(*args)

@@ -113,14 +113,14 @@ class OccupancyGrid:
             )
             out = np.empty(x.size, np.float32)
             kernel(
-                np.ascontiguousarray(x).ravel(),
-                np.ascontiguousarray(y).ravel(),
-                np.ascontiguousarray(angle).ravel(),
+                *(
+                    np.require(a, requirements=("C", "W")).ravel() for a in (x, y, angle)
+                ),  # broadcast views are read-only
                 self._step2d,
                 np.float32(self.x0),
                 np.float32(self.y0),
                 np.float32(1.0 / self.resolution),
-                np.ascontiguousarray(limits).ravel(),
+                np.require(limits, requirements=("C", "W")).ravel(),
                 out,
             )
             return out.reshape(x.shape)

@@ -1,0 +1,61 @@
+"""Batch throughput: rounds per minute on one worker and on two, with workers that run round after
+round (the batch's way) against the baseline of a fresh process per round, measured in the same run.
+
+Target: two workers give at least 1.8x the rounds per minute of one. The last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from shelterbot.tools import batch
+from shelterbot.tools.batch import Job, run_job
+
+
+def rounds_per_minute(jobs: list[Job], workers: int, rounds_per_worker: int | None) -> float:
+    """Run the jobs over `workers` processes, each renewed after `rounds_per_worker` rounds."""
+    start = time.perf_counter()
+    with ProcessPoolExecutor(
+        workers, max_tasks_per_child=rounds_per_worker, initializer=batch._one_numba_thread
+    ) as pool:
+        rows = list(pool.map(run_job, jobs))
+    elapsed = time.perf_counter() - start
+    errors = [r["error"] for r in rows if r["error"] != batch.NO_ERROR]
+    if errors:
+        raise SystemExit(f"rounds failed: {errors[:3]}")
+    return len(jobs) / elapsed * 60
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="six 20 s rounds per setting")
+    opts = parser.parse_args()
+    n, duration = (6, 20.0) if opts.quick else (12, 120.0)
+    jobs = [Job("primary", seed=k, arena_seed=700 + k, duration=duration) for k in range(n)]
+    figures: dict = {"rounds": n, "round_s": duration, "cores": os.cpu_count()}
+    for label, reuse in (("reused", batch.ROUNDS_PER_WORKER), ("fresh", 1)):
+        one = rounds_per_minute(jobs, 1, reuse)
+        two = rounds_per_minute(jobs, 2, reuse)
+        figures[label] = {
+            "one_worker_per_min": round(one, 2),
+            "two_workers_per_min": round(two, 2),
+            "speedup": round(two / one, 3),
+        }
+        print(
+            f"{label:6s} workers: 1 -> {one:.1f} rounds/min, 2 -> {two:.1f} rounds/min ({two / one:.2f}x, target 1.8x)"
+        )
+    figures["reused_to_fresh_two_workers"] = round(
+        figures["reused"]["two_workers_per_min"] / figures["fresh"]["two_workers_per_min"], 3
+    )
+    print(
+        f"reused workers against a fresh process per round (two workers): {figures['reused_to_fresh_two_workers']:.2f}x"
+    )
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
