@@ -9,8 +9,6 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
-from shapely.geometry import Polygon
-from shapely.geometry.polygon import orient
 
 Colour = Literal["red", "blue", "yellow", "orange", "green"]
 COLOURS: tuple[str, ...] = ("red", "blue", "yellow", "orange", "green")
@@ -89,13 +87,14 @@ class Fiducial(_Strict):
 
 
 def _ccw(points: list[Point]) -> list[Point]:
+    """The points counter-clockwise (reversed as shapely's `orient` does: the first point stays first)."""
     if len(points) < 3:
         raise ValueError("a polygon needs at least 3 points")
-    poly = Polygon(points)
-    if poly.area < 1e-8:
+    ring = [(float(x), float(y)) for x, y in points]
+    twice_area = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(ring, ring[1:] + ring[:1], strict=True))
+    if abs(twice_area) / 2 < 1e-8:
         raise ValueError("the polygon has no area (its points are in a line)")
-    ring = list(orient(poly, sign=1.0).exterior.coords)[:-1]
-    return [(float(x), float(y)) for x, y in ring]
+    return ring if twice_area > 0 else [ring[0], *reversed(ring[1:])]
 
 
 Polygon_ = Annotated[list[Point], AfterValidator(_ccw)]  # counter-clockwise, at least 3 points, some area

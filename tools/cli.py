@@ -9,7 +9,6 @@ import typer
 from ..common.errors import UserError, format_diagnostics
 from . import cli_batch, cli_maps, cli_missions, cli_robot, cli_ros2, cli_run, cli_vision
 from .cli_trace import trace_app
-from .crash_report import write_crash_report
 
 app = typer.Typer(
     name="shelterbot",
@@ -32,6 +31,8 @@ def main() -> None:
         print(format_diagnostics(exc.diagnostics), file=sys.stderr)
         sys.exit(2)
     except Exception as exc:  # a bug in shelterbot, not in the user's input: say so and keep the details
+        from .crash_report import write_crash_report
+
         report = write_crash_report(exc)
         print(
             f"shelterbot: internal error ({type(exc).__name__}: {exc}).\n"

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from ..common.errors import UserError
 from .cli_support import (
@@ -92,6 +91,8 @@ def batch(
     }
     paths = batching.write_results(rows, output, meta)
     stats = batching.per_mission(rows)
+    from rich.table import Table
+
     table = Table("mission", "runs", "succeeded", "rate", "95% interval", "median time to tower", "blocks (mean)")
     for name, st in stats.items():
         lo, hi = batching.wilson(st["successes"], st["runs"])

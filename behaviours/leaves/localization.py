@@ -4,10 +4,6 @@ from __future__ import annotations
 
 from typing import Literal
 
-from foxglove.channels import PoseInFrameChannel
-
-from ...common.messages import pose_in_frame
-from ...common.trace_messages import Particles
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.localization import LocalizationParams, ParticleFilter
 from ..skills.sensing import observation_beams, wheel_travel
@@ -98,6 +94,11 @@ class Localize(Leaf):
         trace = self.ctx.trace
         if trace is None:
             return
+        from foxglove.channels import PoseInFrameChannel  # only a traced round needs the trace types
+
+        from ...common.messages import pose_in_frame
+        from ...common.trace_messages import Particles
+
         if self._pose_channel is None:
             self._pose_channel = trace.foxglove_channel("/localization/pose", PoseInFrameChannel)
             self._particles_channel = trace.channel("/localization/particles", Particles)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-from ...common.trace_messages import Path as PathMessage
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.control import FollowerParams, PathFollower, Pid
 from ..skills.planning import (
@@ -49,6 +48,8 @@ class PlanPath(Leaf):
             result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
         trace = self.ctx.trace
         if trace is not None:
+            from ...common.trace_messages import Path as PathMessage  # only a traced round needs it
+
             trace.channel("/planning/path", PathMessage).write(
                 self.ctx.clock.now(),
                 PathMessage(
