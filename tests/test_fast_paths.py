@@ -99,3 +99,17 @@ def test_a_640x480_frame_is_detected_on_a_shrunk_copy_and_reported_in_its_own_pi
         assert abs(large.ground_range - distance) < 0.05 * distance
         assert abs(large.u / 4 - small.u) < 1.5 and abs(large.v / 4 - small.v) < 1.5  # in the large frame's pixels
         assert abs(large.area / 16 - small.area) < 0.35 * small.area
+
+
+def test_systematic_resampling_gives_each_particle_its_share_and_repeats_by_seed():
+    from shelterbot.behaviours.skills.localization import _systematic
+
+    rng = np.random.default_rng(4)
+    for n in (10, 1000, 5000):
+        weights = rng.random(n) ** 8
+        weights /= weights.sum()
+        index = _systematic(weights, np.random.default_rng(9))
+        assert index.dtype == np.int32 and len(index) == n and np.all(np.diff(index) >= 0)
+        copies = np.bincount(index, minlength=n)
+        assert np.all(copies >= np.floor(n * weights) - 1) and np.all(copies <= np.ceil(n * weights) + 1)
+        assert np.array_equal(index, _systematic(weights, np.random.default_rng(9)))

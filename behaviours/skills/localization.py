@@ -1,8 +1,8 @@
 """Monte Carlo localization (the design document's particle filter, after Thrun, Burgard and Fox).
 
 Each update: move every particle by the encoder displacement with odometry noise; weigh it by how
-well it explains the sonar ranges and the depth fiducials; resample (filterpy's systematic
-resampler) only when the effective sample size falls low. Two measurement models:
+well it explains the sonar ranges and the depth fiducials; resample (systematically) only when
+the effective sample size falls low. Two measurement models:
 
 - `document`: p = (sum of squared deviations between measured and expected ranges)^-alpha, the
   expected ranges ray-cast in the robot's map;
@@ -127,13 +127,15 @@ CAST_MARGIN_M = 0.01  # a ray goes this much past the capped deviation, far abov
 
 
 def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-    """filterpy's systematic resampler, made repeatable: it draws its one offset from numpy's global
-    random state, so that state is set from the run's generator first (nothing else here uses it).
-    Without a generator (a draw only for display) a fixed seed is used, so display never changes a run."""
-    from filterpy.monte_carlo import systematic_resample  # imported on first use: it pulls in scipy
-
-    np.random.seed(int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345)
-    return systematic_resample(weights)
+    """Systematic resampling (the indexes filterpy's `systematic_resample` gives, found by a sorted
+    search instead of its Python loop, without importing it and scipy): one offset, drawn from the
+    run's generator (a fixed seed without one, a draw only for display), then N evenly spaced picks."""
+    seed = int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345
+    offset = np.random.RandomState(seed).random_sample()  # the draw filterpy made after np.random.seed
+    n = len(weights)
+    positions = (offset + np.arange(n)) / n
+    index = np.searchsorted(np.cumsum(weights), positions, side="right")
+    return np.minimum(index, n - 1).astype(np.int32)  # a rounding short of 1 in the sum stays on the last
 
 
 def _wrap(a):
