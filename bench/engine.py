@@ -227,8 +227,8 @@ def main() -> None:
         "yaml_traced_us_per_tick": round(traced_us, 1),
         "tick_ratio_no_trace": round(plain_us / hand_us, 3),
         "tick_ratio_full_trace": round(traced_us / hand_us, 3),
-        "target_ratio_no_trace": 1.10,
-        "target_ratio_full_trace": 1.30,
+        "target_ratio_no_trace": 1.05,
+        "target_ratio_full_trace": 1.2,
         "big_mission_nodes": loaded_nodes,
         "load_validate_ms": round(load_ms, 1),
         "yaml_parse_only_ms": round(parse_ms, 1),
@@ -239,8 +239,8 @@ def main() -> None:
     }
     print(f"tree of {node_count} nodes, {ticks} ticks, best of {repeats}")
     print(f"  hand-built py_trees     {hand_us:8.1f} us/tick   (baseline)")
-    print(f"  loaded from YAML        {plain_us:8.1f} us/tick   ratio {plain_us / hand_us:.3f} (target <= 1.10)")
-    print(f"  loaded + full trace     {traced_us:8.1f} us/tick   ratio {traced_us / hand_us:.3f} (target <= 1.30)")
+    print(f"  loaded from YAML        {plain_us:8.1f} us/tick   ratio {plain_us / hand_us:.3f} (target <= 1.05)")
+    print(f"  loaded + full trace     {traced_us:8.1f} us/tick   ratio {traced_us / hand_us:.3f} (target <= 1.2)")
     print(
         f"load + validate of a {loaded_nodes}-node mission: {load_ms:.1f} ms (target < 300 ms); "
         f"YAML parse alone {parse_ms:.1f} ms, ratio {load_ms / parse_ms:.1f}"

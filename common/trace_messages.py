@@ -184,9 +184,9 @@ def _finite(value: Any) -> Any:
 
 def to_json(message: Any) -> bytes:
     """The JSON bytes of a message: a TraceMessage, a reading dataclass or a plain dict."""
-    if isinstance(message, BaseModel):
-        body = message.model_dump(exclude_unset=True)
-    elif dataclasses.is_dataclass(message):
+    if isinstance(message, BaseModel):  # pydantic's own serializer: NaN and infinities become null
+        return message.model_dump_json(exclude_unset=True, fallback=_jsonable).encode()
+    if dataclasses.is_dataclass(message):
         body = {f.name: _finite(getattr(message, f.name)) for f in dataclasses.fields(message)}
     else:
         body = message

@@ -123,9 +123,13 @@ class Blackboard:
         if key in self._floats and type(value) is int:
             value = float(value)
         old = self.values[key]
-        if old is not value and (type(old) is not type(value) or not _same(old, value)):
-            self.values[key] = value
-            self.changed.add(key)
+        if old is value:
+            return
+        kind = type(value)
+        if kind is type(old) and ((kind in _PLAIN and old == value) or (kind not in _PLAIN and _same(old, value))):
+            return
+        self.values[key] = value
+        self.changed.add(key)
 
     def take_changes(self) -> dict[str, Any]:
         """The keys written with a new value since the last call, and their values."""
@@ -145,6 +149,9 @@ def _copy(value: Any) -> Any:
     if isinstance(value, dict):
         return dict(value)
     return value
+
+
+_PLAIN = (int, bool, str)  # compared with == alone (a float may be NaN: `_same` says when two are)
 
 
 def _same(a: Any, b: Any) -> bool:

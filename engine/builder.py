@@ -27,10 +27,17 @@ class BuiltTree:
     specs: list[NodeSpec]
     parents: list[int]
 
-    def tick(self) -> set[int]:
-        """Tick the tree once; return the ids of the nodes that were ticked (py_trees yields each)."""
-        index = self._index()
-        return {index[id(node)] for node in self.root.tick() if id(node) in index}
+    def tick(self, record: bool = True) -> set[int]:
+        """Tick the tree once; return the ids of the nodes that were ticked (py_trees yields each),
+        or, without `record`, an empty set (nothing is kept: an untraced run needs none)."""
+        if not record:
+            for _ in self.root.tick():
+                pass
+            return set()
+        find = self._index().get
+        ticked = {find(id(node)) for node in self.root.tick()}
+        ticked.discard(None)  # a node py_trees made itself (none today) has no id here
+        return ticked
 
     def _index(self) -> dict[int, int]:
         cached = getattr(self, "_ids", None)

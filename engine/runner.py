@@ -171,7 +171,7 @@ class Engine:
                 self.board.set("deploy_due", remaining <= self.mission.round.deploy_before_end_s)
                 assert self.ctx is not None
                 self.ctx.tick = tick
-                ticked = self.built.tick()
+                ticked = self.built.tick(record=self.trace is not None)
                 if self.trace is not None:
                     changes = self.board.take_changes()
                     self.trace.tick(elapsed, tick, self.built, changes, self.board.decls, ticked=ticked)
