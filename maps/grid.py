@@ -105,22 +105,18 @@ class OccupancyGrid:
         when it is installed (the default); the vectorised numpy version below otherwise."""
         kernel = _cast_kernel()
         if kernel is not None:
-            x, y, angle, limits = np.broadcast_arrays(
-                np.asarray(x, np.float32),
-                np.asarray(y, np.float32),
-                np.asarray(angle, np.float32),
-                np.asarray(max_range, np.float32),
-            )
+            shape = np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(angle), np.shape(max_range))
+            x, y, angle, limits = (_filled(shape, a) for a in (x, y, angle, max_range))
             out = np.empty(x.size, np.float32)
             kernel(
-                *(
-                    np.require(a, requirements=("C", "W")).ravel() for a in (x, y, angle)
-                ),  # broadcast views are read-only
+                x.ravel(),
+                y.ravel(),
+                angle.ravel(),
                 self._step2d,
                 np.float32(self.x0),
                 np.float32(self.y0),
                 np.float32(1.0 / self.resolution),
-                np.require(limits, requirements=("C", "W")).ravel(),
+                limits.ravel(),
                 out,
             )
             return out.reshape(x.shape)
@@ -175,6 +171,13 @@ class OccupancyGrid:
                 first = hit.argmax(axis=1)
                 t[active[sl]] = tt[np.arange(tt.shape[0]), first]
         return np.minimum(t * np.float32(self.resolution), reach.ravel()).reshape(shape)
+
+
+def _filled(shape: tuple[int, ...], value) -> np.ndarray:
+    """A new C-ordered float32 array of `shape` holding `value` broadcast (a plain, writable copy)."""
+    out = np.empty(shape, np.float32)
+    out[...] = value
+    return out
 
 
 def compiled_kernels() -> bool:
