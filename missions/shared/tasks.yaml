@@ -18,16 +18,17 @@ subtrees:
 
   collect:
     description: >-
-      Collect a block in view (not one at a tower, not one given up twice); after a failure, rest it
-      and do something else for `rest_after_failure_s`.
+      Collect a block in view (not one at a tower, not one given up twice); after a failure, leave
+      that block alone for `rest_after_failure_s` (another in view is collected meanwhile) and fetch
+      none from memory.
     tree:
       sequence:
         name: collect
         children:
-          - condition: not deploy_due and round_elapsed_s >= collect_after_s
+          - condition: not deploy_due
           - DetectBlocks
           - BlockAwayFromSite  # not the tower already standing at the site
-          - BlockNotGivenUp  # failed twice already: find another
+          - BlockNotGivenUp: {rest: "${params.rest_after_failure_s}"}  # just failed, or twice: find another
           - selector:
               memory: true  # a collection once started finishes, or gives up
               children:
