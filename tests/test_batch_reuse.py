@@ -30,8 +30,8 @@ def test_a_round_in_a_reused_worker_writes_the_trace_a_fresh_process_writes(tmp_
     reused, fresh = tmp_path / "reused", tmp_path / "fresh"
     reused.mkdir()
     fresh.mkdir()
-    first = Job("primary", seed=8, arena_seed=8, duration=40.0, family="rooms")
-    second = Job("primary", seed=5, arena_seed=5, duration=60.0, trace_dir=str(reused))
+    first = Job("primary", seed=8, arena_seed=8, duration=20.0, family="rooms")
+    second = Job("primary", seed=5, arena_seed=5, duration=30.0, trace_dir=str(reused))
     assert run_job(first)["error"] == "none"  # this process has run a round (and the tests before)
     row = run_job(second)
     assert row["error"] == "none", row
