@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..common.lazy_jit import lazy_njit
 from .model import ArenaMap
 
 DEFAULT_RESOLUTION_M = 0.02
@@ -185,33 +186,44 @@ def compiled_kernels() -> bool:
     return _cast_kernel() is not None
 
 
+@lazy_njit(cache=True, nogil=True)
+def cast_ray(px, py, angle, step, x0, y0, inv, limit_m, stop_m):  # pragma: no cover - compiled
+    """One ray by sphere tracing (float32 in, float32 out) and whether it met a wall short of its
+    limit; given up, as (inf, False), once past `stop_m` without meeting one."""
+    rows, cols = step.shape
+    limit = limit_m * inv
+    stop = np.float64(stop_m) * np.float64(inv)  # exact: the product of two float32
+    qx = (px - x0) * inv
+    qy = (py - y0) * inv
+    dx = np.cos(angle)
+    dy = np.sin(angle)
+    t = 0.0
+    while t < limit:
+        if t >= stop:
+            return np.float32(np.inf), False
+        j = int(qx + t * dx)
+        i = int(qy + t * dy)
+        j = 0 if j < 0 else cols - 1 if j >= cols else j
+        i = 0 if i < 0 else rows - 1 if i >= rows else i
+        s = step[i, j]
+        if s == 0.0:
+            break
+        t += s
+    return np.float32(min(t, limit) / inv), True
+
+
+@lazy_njit(cache=True, nogil=True, parallel=True)
+def _cast_rays(xs, ys, angles, step, x0, y0, inv, max_ranges, out):  # pragma: no cover - compiled
+    """Every ray of `cast`, in parallel."""
+    for k in numba.prange(xs.size):  # noqa: F821 - numba is put in scope when it compiles
+        out[k], _ = cast_ray(xs[k], ys[k], angles[k], step, x0, y0, inv, max_ranges[k], np.float32(np.inf))
+
+
 @functools.cache
-def _cast_kernel():  # compiled on first use: importing this module does not import numba
-    """Sphere tracing compiled by numba: the same steps as `cast_numpy`, one ray at a time."""
+def _cast_kernel():
+    """The compiled caster (the same steps as `cast_numpy`, one ray at a time), or None without numba."""
     try:
-        import numba
+        import numba  # noqa: F401 - only to know it is there
     except ImportError:  # numba is a dependency; this keeps the grid usable without it
         return None
-
-    @numba.njit(cache=True, nogil=True, parallel=True)
-    def kernel(xs, ys, angles, step, x0, y0, inv, max_ranges, out):  # pragma: no cover - compiled
-        rows, cols = step.shape
-        for k in numba.prange(xs.size):
-            limit = max_ranges[k] * inv
-            px = (xs[k] - x0) * inv
-            py = (ys[k] - y0) * inv
-            dx = np.cos(angles[k])
-            dy = np.sin(angles[k])
-            t = 0.0
-            while t < limit:
-                j = int(px + t * dx)
-                i = int(py + t * dy)
-                j = 0 if j < 0 else cols - 1 if j >= cols else j
-                i = 0 if i < 0 else rows - 1 if i >= rows else i
-                s = step[i, j]
-                if s == 0.0:
-                    break
-                t += s
-            out[k] = min(t, limit) / inv
-
-    return kernel
+    return _cast_rays

@@ -11,35 +11,9 @@ import numpy as np
 
 from ...common.lazy_jit import lazy_njit
 from ...common.thread_choice import ThreadChoice
-from ...maps.grid import OccupancyGrid
+from ...maps.grid import OccupancyGrid, cast_ray
 
 _THREADS = ThreadChoice(os.cpu_count() or 1)  # the particles are weighed each alone: any count gives the same
-
-
-@lazy_njit(cache=True, nogil=True)
-def _cast_one(px, py, angle, step, x0, y0, inv, limit_m, stop_m):  # pragma: no cover - compiled
-    """One ray as `maps.grid`'s kernel casts it (float32 in, float32 out), given up (None) once it is
-    past `stop_m` without meeting a wall: it could only come out at stop_m or further."""
-    rows, cols = step.shape
-    limit = limit_m * inv
-    stop = np.float64(stop_m) * np.float64(inv)  # exact: the product of two float32
-    qx = (px - x0) * inv
-    qy = (py - y0) * inv
-    dx = np.cos(angle)
-    dy = np.sin(angle)
-    t = 0.0
-    while t < limit:
-        if t >= stop:
-            return np.float32(np.inf), False
-        j = int(qx + t * dx)
-        i = int(qy + t * dy)
-        j = 0 if j < 0 else cols - 1 if j >= cols else j
-        i = 0 if i < 0 else rows - 1 if i >= rows else i
-        s = step[i, j]
-        if s == 0.0:
-            break
-        t += s
-    return np.float32(min(t, limit) / inv), True
 
 
 @lazy_njit(cache=True, nogil=True)
@@ -76,13 +50,13 @@ def _kernel(
             oy = np.float32(y + s * bx[b] + c * by[b])
             heading = theta + bangle[b]
             limit = np.float32(reach[b])
-            expected, _ = _cast_one(ox, oy, np.float32(heading), step, x0, y0, inv, limit, np.float32(np.inf))
+            expected, _ = cast_ray(ox, oy, np.float32(heading), step, x0, y0, inv, limit, np.float32(np.inf))
             # A cone's edges matter only if they meet a wall nearer than its centre does, and not at
             # all once the centre's deviation is capped: cast them that far, no further.
             if bspread[b] > 0 and brange[b] - np.float64(expected) < cap:
                 for k in (-1.0, 1.0):
                     angle = np.float32(heading + k * bspread[b])
-                    edge, nearer = _cast_one(ox, oy, angle, step, x0, y0, inv, limit, expected)
+                    edge, nearer = cast_ray(ox, oy, angle, step, x0, y0, inv, limit, expected)
                     if nearer:
                         expected = min(expected, edge)
             deviation = min(abs(np.float64(expected) - brange[b]), cap)
