@@ -277,7 +277,7 @@ def test_an_unplug_mid_run_stops_the_mission_safely_with_the_trace_closed(emulat
     time.sleep(2)
     board.proc.kill()  # the pty's master side goes away at once: the cable is out
     out, err = run.communicate(timeout=30)
-    assert run.returncode == 3, err  # a fault: the board is gone
+    assert run.returncode == 4, err  # a fault: the board is gone
     summary = __import__("json").loads(out.strip().splitlines()[-1])
     assert summary["outcome"] == "fault" and "unplugged" in summary["reason"]
     assert summary["time_s"] < 30

@@ -102,7 +102,7 @@ def test_a_robot_that_goes_quiet_is_a_fault_the_run_stops_and_says_which_topic(t
         stop(server)
         if run.poll() is None:
             run.kill()
-    assert run.returncode == 3, err[-2000:]
+    assert run.returncode == 4, err[-2000:]
     fault = [ln for ln in err.splitlines() if ln.startswith("fault: ")]
     assert len(fault) == 1 and "stale" in fault[0] and "/" in fault[0]
     data = read_trace(trace)
@@ -120,7 +120,7 @@ def test_no_robot_on_the_domain_is_one_clear_line_not_a_hang(tmp_path):
         text=True,
         timeout=60,
     )
-    assert done.returncode == 3 and "Traceback" not in done.stderr
+    assert done.returncode == 4 and "Traceback" not in done.stderr
     fault = [ln for ln in done.stderr.splitlines() if ln.startswith("fault: no message on ")]
     assert len(fault) == 1 and "/odom" in fault[0] and time.monotonic() - started < 40
 

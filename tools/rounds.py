@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-FAULT_EXIT = 3  # the run ended because the robot's readings or link could not be trusted
+FAULT_EXIT = 4  # the run ended because the robot's readings or link could not be trusted (3 is an internal error)
 
 
 def run_metadata(loaded, seed: int, hal_name: str, map_label: str, rate_hz: float) -> dict[str, Any]:
