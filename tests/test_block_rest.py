@@ -22,13 +22,3 @@ def test_two_failures_leave_a_block_alone_until_they_are_forgotten():
     assert alone(failed, 1.0, 1.0, 200.0)
     assert not alone(failed, 1.0, 1.0, 100.0 + FORGET + 1.0)  # the first is forgotten: one left
     assert not alone([], 1.0, 1.0, 0.0)
-
-
-def test_an_exploration_goal_the_robot_never_reached_does_not_count_as_explored():
-    from shelterbot.behaviours.skills.planning import REACHED_M, forget_unreached
-
-    goals = [(1.0, 1.0), (3.0, 2.0)]
-    forget_unreached(goals, (1.2, 1.1))  # cut short far from (3, 2): that region is still to explore
-    assert goals == [(1.0, 1.0)]
-    forget_unreached(goals, (1.0 + REACHED_M / 2, 1.0))  # got there: it stays
-    assert goals == [(1.0, 1.0)]

@@ -9,7 +9,6 @@ from ..skills.planning import (
     CSpace,
     deploy_stops,
     exploration_goal,
-    forget_unreached,
     in_mask,
     stop_clear_of,
 )
@@ -19,8 +18,7 @@ from .places import cspace, footprint_cspace, reachable, site
 
 @register
 class ChooseExplorationGoal(Leaf):
-    """Pick the next exploration goal: a free pose far from every earlier goal the robot reached
-    (the last one, if it never got near it, is dropped first). Succeeds."""
+    """Pick the next exploration goal: a free pose far from every earlier goal. Succeeds."""
 
     kind = "ChooseExplorationGoal"
     reads = {"pose": "pose"}
@@ -31,7 +29,6 @@ class ChooseExplorationGoal(Leaf):
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
         previous = self.ctx.world.exploration_goals
-        forget_unreached(previous, here)
         start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
         goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng, reachable(self.ctx, start))
         if goal is None:

@@ -296,17 +296,6 @@ def exploration_goal(
     return float(best[0]), float(best[1]), float(best[2])
 
 
-REACHED_M = 0.6  # a goal the robot got this near counts as explored
-
-
-def forget_unreached(previous: list[tuple[float, float]], here: tuple[float, float]) -> None:
-    """Drop the last exploration goal if the robot never got within REACHED_M of it (the drive was
-    cut short by a block to collect, a bump or a failed plan): its region is still unexplored, and
-    goals are spread away from explored places only."""
-    if previous and math.hypot(previous[-1][0] - here[0], previous[-1][1] - here[1]) > REACHED_M:
-        previous.pop()
-
-
 def construction_site(cspace: CSpace, map_sites: list[tuple[float, float]]) -> tuple[float, float]:
     """The map's construction site, or else the free point with the most free space around it."""
     if map_sites:
