@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
-from ..skills.block_memory import left_alone
 from ..skills.planning import (
     CSpace,
     in_mask,
@@ -243,6 +242,7 @@ class BlockNotGivenUp(_BlockInViewCheck):
     Args = GivenUpArgs
 
     def keep(self, x: float, y: float) -> bool:
-        a = self.args
-        failed = self.ctx.world.failed_blocks
-        return not left_alone(failed, x, y, self.ctx.clock.now(), a.failures, a.near, a.forget_after, a.rest)
+        now, a = self.ctx.clock.now(), self.args
+        here = [t for fx, fy, t in self.ctx.world.failed_blocks if math.hypot(fx - x, fy - y) <= a.near]
+        resting = any(now - t < a.rest for t in here)
+        return not resting and sum(1 for t in here if now - t <= a.forget_after) < a.failures

@@ -101,21 +101,3 @@ class BlockMemory:
                 r = CONTACT_HALF_M if b.colour == CONTACT else BLOCK_HALF_M
                 squares.append([(b.x - r, b.y - r), (b.x + r, b.y - r), (b.x + r, b.y + r), (b.x - r, b.y + r)])
         return squares
-
-
-def left_alone(
-    failed: list[tuple[float, float, float]],
-    x: float,
-    y: float,
-    now: float,
-    failures: int,
-    near: float,
-    forget_after: float,
-    rest: float,
-) -> bool:
-    """Whether a block at (x, y) is left alone: its collection (failed: x, y, time) failed `failures`
-    times within `forget_after`, or once within `rest`; a failure within `near` counts as its own."""
-    here = [t for fx, fy, t in failed if math.hypot(fx - x, fy - y) <= near]
-    if any(now - t < rest for t in here):
-        return True
-    return sum(1 for t in here if now - t <= forget_after) >= failures
