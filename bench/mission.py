@@ -10,8 +10,7 @@ robot's top speed, plus the pick-up time of six blocks.
 Targets (issue 6): primary at least 90% of 100 generated arenas and every legacy challenge map,
 fallback at least 75%, a round in at most 30 s of wall time. Rounds use the hard camera
 (`--faults camera_realism=1`: textures, clutter, casts, blur) unless `--faults ""` is given.
-Rounds run on `shelterbot batch`'s worker pool; each is a pure function of its job, so it repeats exactly
-from its seed in a fresh worker or a reused one.
+Every round runs in a fresh process (`shelterbot batch`'s pool), so each repeats exactly from its seed.
 The last line is one JSON object.
 """
 

@@ -213,7 +213,6 @@ class GivenUpArgs(LeafArgs):
     failures: int = arg(2, description="failed collections of one block before it is left alone", ge=1)
     near: float = arg(0.25, unit="m", description="a block seen this near a failed one is the same block", gt=0)
     forget_after: float = arg(150.0, unit="s", description="a failure counts this long (blocks get pushed)", gt=0)
-    rest: float = arg(0.0, unit="s", description="a block whose collection just failed is left alone this long", ge=0)
 
 
 @register
@@ -235,14 +234,17 @@ class GiveUpBlock(Leaf):
 @register
 class BlockNotGivenUp(_BlockInViewCheck):
     """Fail when collecting the block in view has already failed `failures` times within
-    `forget_after` (it lies where the arm cannot get at it, say), or once within `rest`: better find
-    another than try it all round. Succeed otherwise."""
+    `forget_after` (it lies where the arm cannot get at it, say): better find another than try it
+    all round. Succeed otherwise."""
 
     kind = "BlockNotGivenUp"
     Args = GivenUpArgs
 
     def keep(self, x: float, y: float) -> bool:
         now, a = self.ctx.clock.now(), self.args
-        here = [t for fx, fy, t in self.ctx.world.failed_blocks if math.hypot(fx - x, fy - y) <= a.near]
-        resting = any(now - t < a.rest for t in here)
-        return not resting and sum(1 for t in here if now - t <= a.forget_after) < a.failures
+        failed = sum(
+            1
+            for fx, fy, t in self.ctx.world.failed_blocks
+            if now - t <= a.forget_after and math.hypot(fx - x, fy - y) <= a.near
+        )
+        return failed < a.failures

@@ -64,10 +64,7 @@ subtrees:
                 - FollowPath: {max_speed: "${args.max_speed}"}
 
   collision state:
-    description: >-
-      Back up far enough for the camera to see what the bumper met (a block too near to see: its
-      floor view begins 0.51 m ahead of the centre, a bumped block stands at 0.21 m), turn to a
-      random heading, and spread the filter round its estimate.
+    description: Back up, turn to a random heading, and spread the filter round its estimate.
     tree:
       sequence:
         name: collision state

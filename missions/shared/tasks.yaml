@@ -18,17 +18,16 @@ subtrees:
 
   collect:
     description: >-
-      Collect a block in view (not one at a tower, not one given up twice); after a failure, leave
-      that block alone for `rest_after_failure_s` (another in view is collected meanwhile) and fetch
-      none from memory.
+      Collect a block in view (not one at a tower, not one given up twice); after a failure, rest it
+      and do something else for `rest_after_failure_s`.
     tree:
       sequence:
         name: collect
         children:
-          - condition: not deploy_due
+          - condition: not deploy_due and round_elapsed_s >= collect_after_s
           - DetectBlocks
           - BlockAwayFromSite  # not the tower already standing at the site
-          - BlockNotGivenUp: {rest: "${params.rest_after_failure_s}"}  # just failed, or twice: find another
+          - BlockNotGivenUp  # failed twice already: find another
           - selector:
               memory: true  # a collection once started finishes, or gives up
               children:
