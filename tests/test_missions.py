@@ -178,9 +178,8 @@ def sim_json(*args: str) -> dict:
 
 def test_kidnapped_the_primary_finds_itself_again_and_builds_its_tower():
     """Kidnapped a minute in, the primary's filter raises a doubt, its global check finds the robot
-    again, and the primary builds its tower without the fallback (seeds 1-8: 6 of them; seed 1 is
-    found by the fallback, which builds, since collection rests only the block that failed)."""
-    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "2")
+    again, and the primary builds its tower without the fallback."""
+    summary = sim_json("--faults", "kidnap_at_s=60", "--seed", "1")
     assert summary["final_mission"] == "primary" and summary["fallback_switch_s"] is None
     assert summary["success"]
 
