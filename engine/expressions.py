@@ -10,6 +10,7 @@ compiled once into a plain function of the blackboard's values.
 from __future__ import annotations
 
 import ast
+import operator
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -72,12 +73,8 @@ def _mul(a: Any, b: Any) -> Any:
             raise ValueTooLarge(f"the expression makes an integer of over {MAX_INT_BITS} bits")
     else:
         sequence, count = (a, b) if isinstance(a, str | list | tuple) else (b, a)
-        if (
-            isinstance(sequence, str | list | tuple)
-            and isinstance(count, int)
-            and len(sequence) * count > MAX_VALUE_ITEMS
-        ):
-            size = len(sequence) * count
+        size = len(sequence) * count if isinstance(sequence, str | list | tuple) and isinstance(count, int) else 0
+        if size > MAX_VALUE_ITEMS:
             raise ValueTooLarge(
                 f"the expression repeats a value to {size} items; at most {MAX_VALUE_ITEMS} are allowed"
             )
@@ -90,8 +87,8 @@ def _mod(a: Any, b: Any) -> Any:
     return a % b
 
 
-_BOUNDED = {ast.Add: "_add", ast.Mult: "_mul", ast.Mod: "_mod"}
-_BOUNDED_FUNCTIONS = {"_add": _add, "_mul": _mul, "_mod": _mod}
+_BOUNDED = {ast.Add: _add, ast.Mult: _mul, ast.Mod: _mod}  # operators whose results are checked at run time
+_FOLDED = {**_BOUNDED, ast.Sub: operator.sub, ast.Div: operator.truediv, ast.FloorDiv: operator.floordiv}
 
 
 Resolver = Callable[[str, str | None], Any]
@@ -172,7 +169,7 @@ class _Checker(ast.NodeTransformer):
             raise ExpressionError("% on a string (formatting) is not allowed in a condition", node.col_offset)
         if isinstance(node.left, ast.Constant) and isinstance(node.right, ast.Constant):
             try:
-                value = _apply(node.op, node.left.value, node.right.value)
+                value = _FOLDED[type(node.op)](node.left.value, node.right.value)
             except ValueTooLarge as exc:
                 raise ExpressionError(str(exc), node.col_offset, "use smaller constants") from None
             except Exception:
@@ -180,7 +177,7 @@ class _Checker(ast.NodeTransformer):
             if value is not _NOT_FOLDED and isinstance(value, bool | int | float | str):
                 return ast.copy_location(ast.Constant(value), node)
         if type(node.op) in _BOUNDED:
-            call = ast.Call(ast.Name(_BOUNDED[type(node.op)], ast.Load()), [node.left, node.right], [])
+            call = ast.Call(ast.Name(_BOUNDED[type(node.op)].__name__, ast.Load()), [node.left, node.right], [])
             return ast.copy_location(call, node)
         return node
 
@@ -204,10 +201,8 @@ class _Checker(ast.NodeTransformer):
         return ast.copy_location(lookup, node)
 
 
-def _char_offset(source: str, offset: int, utf8: bool = False) -> int:
-    """A parser's column as a character offset: ast columns count UTF-8 bytes, SyntaxError's characters."""
-    if not utf8:
-        return offset
+def _char_offset(source: str, offset: int) -> int:
+    """An ast column (UTF-8 bytes) as a character offset into `source`."""
     return len(source.encode("utf-8")[:offset].decode("utf-8", "ignore"))
 
 
@@ -226,16 +221,6 @@ def _check_depth(tree: ast.AST) -> None:
 
 
 _NOT_FOLDED = object()
-_PLAIN_OPERATORS = {
-    ast.Sub: lambda a, b: a - b,
-    ast.Div: lambda a, b: a / b,
-    ast.FloorDiv: lambda a, b: a // b,
-}
-
-
-def _apply(op: ast.operator, a: Any, b: Any) -> Any:
-    name = _BOUNDED.get(type(op))
-    return _BOUNDED_FUNCTIONS[name](a, b) if name else _PLAIN_OPERATORS[type(op)](a, b)
 
 
 def compile_expression(text: str, resolve: Resolver) -> Expression:
@@ -254,7 +239,7 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
             warnings.simplefilter("ignore", SyntaxWarning)
             tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
-        offset = _char_offset(source, exc.offset - 1) if exc.offset else len(source.rstrip())  # 0: ended too soon
+        offset = exc.offset - 1 if exc.offset else len(source.rstrip())  # characters; 0: the text ended too soon
         raise ExpressionError(f"syntax error in condition: {exc.msg}", indent + offset) from None
     except (RecursionError, MemoryError):
         raise ExpressionError("the condition is nested too deep to read", indent) from None
@@ -263,7 +248,7 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
         checker = _Checker(resolve, source)
         body = checker.visit(tree).body
     except ExpressionError as exc:
-        exc.offset = indent + _char_offset(source, exc.offset, utf8=True)
+        exc.offset = indent + _char_offset(source, exc.offset)
         raise
     lam = ast.Expression(
         ast.Lambda(
@@ -272,5 +257,7 @@ def compile_expression(text: str, resolve: Resolver) -> Expression:
         )
     )
     ast.fix_missing_locations(lam)
-    function = eval(compile(lam, "<condition>", "eval"), {"__builtins__": {}, **_BOUNDED_FUNCTIONS})  # checked tree
+    function = eval(
+        compile(lam, "<condition>", "eval"), {"__builtins__": {}, **{f.__name__: f for f in _BOUNDED.values()}}
+    )  # checked tree
     return Expression(text, frozenset(checker.keys), function)

@@ -62,7 +62,7 @@ def test_the_thread_choice_drops_first_calls_uses_the_faster_count_and_keeps_try
         count = choice.choose()
         picked.append(count)
         choice.record(count, 100.0 if len(picked) <= 2 else times[count])  # the first calls compile
-    assert picked[:4] == [1, 1, 2, 2] or picked[:3] == [1, 1, 2]
+    assert picked[:4] == [1, 1, 2, 2]  # each count once to warm up, once to time
     assert picked[-EXPLORE_EVERY:].count(2) >= EXPLORE_EVERY - 1  # two threads are faster here...
     times = {1: 2.0, 2: 6.0}  # ...until the other core gets busy
     for _ in range(6 * EXPLORE_EVERY):

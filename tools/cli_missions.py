@@ -147,7 +147,7 @@ def render(
     file: Annotated[Path, typer.Argument(help="mission file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help=".txt .dot .svg .png or .pdf")] = None,
     overrides: SetOption = None,
-    force: Annotated[bool, typer.Option("--force", help="replace an existing file shelterbot did not write")] = False,
+    force: ForceOption = False,
 ) -> None:
     """Draw a mission's tree: unicode text, or DOT / SVG / PNG by the output's extension."""
     from ..engine.loader import load_mission, parse_overrides
