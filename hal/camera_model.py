@@ -22,20 +22,26 @@ class PixelRays:
     dy: np.ndarray
     dz: np.ndarray
 
-    @property
+    @functools.cached_property
     def horizontal(self) -> np.ndarray:
-        """Horizontal length of each ray per unit depth: ground range = depth * horizontal."""
-        return np.hypot(self.dx, self.dy)
+        """Horizontal length of each ray per unit depth: ground range = depth * horizontal (read-only,
+        computed once)."""
+        return _read_only(np.hypot(self.dx, self.dy))
 
-    @property
+    @functools.cached_property
     def bearing(self) -> np.ndarray:
-        """Each pixel's bearing in the robot frame (radians, left positive)."""
-        return np.arctan2(self.dy, self.dx)
+        """Each pixel's bearing in the robot frame (radians, left positive; read-only, computed once)."""
+        return _read_only(np.arctan2(self.dy, self.dx))
 
     @property
     def length(self) -> np.ndarray:
         """Line-of-sight distance per unit depth."""
         return np.sqrt(self.dx**2 + self.dy**2 + self.dz**2)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
 
 
 def pixel_rays(spec: CameraSpec, u: np.ndarray | None = None, v: np.ndarray | None = None) -> PixelRays:

@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-from ..common.lazy_jit import lazy_njit
+from ..common.lazy_jit import LazyKernel, lazy_njit
 from .grid import OccupancyGrid
 
 Pose = tuple[float, float, float]
@@ -95,6 +96,51 @@ class CSpace:
             out[maybe] = ~self.grid.occupied[i, j].any(axis=1)
         return out
 
+    def all_valid(self, x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> bool:
+        """Whether every pose is valid: the same answer as `valid_many(...).all()`, compiled, and
+        stopping at the first pose that collides."""
+        g = self.grid
+        return _all_valid(
+            x,
+            y,
+            np.cos(theta),
+            np.sin(theta),
+            g.distance,
+            g.occupied,
+            g.x0,
+            g.y0,
+            g.resolution,
+            self._ox,
+            self._oy,
+            np.float32(self.inner),
+            np.float32(self.outer),
+        )
+
+    def state_checker(self) -> Callable[[Any], bool]:
+        """`valid` for SE(2) states (anything with getX, getY and getYaw, as OMPL's), for a planner's
+        callback: the same answers, the heading read and the footprint checked only near walls."""
+        g = self.grid
+        rows, cols = g.shape
+        last_row, last_col = rows - 1, cols - 1
+        inv, x0, y0, inner, outer = 1.0 / g.resolution, g.x0, g.y0, self.inner, self.outer
+        clearance = g.distance.ravel().tolist()
+        footprint = _valid_pose.compile() if isinstance(_valid_pose, LazyKernel) else _valid_pose
+        args = (g.distance, g.occupied, x0, y0, inv, self._ox, self._oy, inner, outer)
+
+        def check(state: Any) -> bool:
+            x, y = state.getX(), state.getY()
+            j, i = int((x - x0) * inv), int((y - y0) * inv)
+            j = 0 if j < 0 else last_col if j > last_col else j
+            i = 0 if i < 0 else last_row if i > last_row else i
+            c = clearance[i * cols + j]
+            if c >= outer:
+                return True
+            if c < inner:
+                return False
+            return footprint(*args, x, y, state.getYaw())
+
+        return check
+
     def rear_free(self, x: float, y: float, theta: float) -> bool:
         """Whether the back half of the footprint (the hopper with it) is clear: what backing up
         can run into, whatever the front touches (a robot that just bumped something)."""
@@ -106,17 +152,16 @@ class CSpace:
     def motion_valid(self, a: Pose, b: Pose, step: float = 0.02) -> bool:
         """Every pose along the straight motion from a to b, heading interpolated, every `step` metres."""
         n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step) + 1)
-        t = np.linspace(0, 1, n)[:, None]
+        t = np.linspace(0, 1, n)
         dth = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
-        poses = np.hstack([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * dth])
-        return bool(self.valid_many(poses).all())
+        return self.all_valid(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * dth)
 
     def turn_valid(self, x: float, y: float, start: float, end: float, step: float = 0.05) -> bool:
         """Turning on the spot from one heading to another (the shorter way), every `step` radians."""
         d = math.atan2(math.sin(end - start), math.cos(end - start))
         n = max(2, math.ceil(abs(d) / step) + 1)
         angles = start + np.linspace(0, d, n)
-        return bool(self.valid_many(np.column_stack([np.full(n, x), np.full(n, y), angles])).all())
+        return self.all_valid(np.full(n, float(x)), np.full(n, float(y)), angles)
 
     def path_valid(self, path: list[Pose]) -> bool:
         """The path as the robot drives it: at each waypoint turn on the spot to face the next one,
@@ -161,6 +206,31 @@ def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # p
         ii = min(max(int((py - y0) * inv), 0), rows - 1)
         if occ[ii, jj]:
             return False
+    return True
+
+
+@lazy_njit(cache=True, nogil=True)
+def _all_valid(xs, ys, cs, ss, dist, occ, x0, y0, res, ox, oy, inner, outer):  # pragma: no cover - compiled
+    """valid_many's arithmetic, pose by pose (inner and outer as float32: numpy compares in the
+    grid's float32)."""
+    rows, cols = dist.shape
+    for k in range(xs.size):
+        x, y = xs[k], ys[k]
+        j = min(max(int((x - x0) / res), 0), cols - 1)
+        i = min(max(int((y - y0) / res), 0), rows - 1)
+        clearance = dist[i, j]
+        if clearance >= outer:
+            continue
+        if clearance < inner:
+            return False
+        c, s = cs[k], ss[k]
+        for m in range(ox.size):
+            px = x + c * ox[m] - s * oy[m]
+            py = y + s * ox[m] + c * oy[m]
+            jj = min(max(int((px - x0) / res), 0), cols - 1)
+            ii = min(max(int((py - y0) / res), 0), rows - 1)
+            if occ[ii, jj]:
+                return False
     return True
 
 

@@ -113,3 +113,47 @@ def test_systematic_resampling_gives_each_particle_its_share_and_repeats_by_seed
         copies = np.bincount(index, minlength=n)
         assert np.all(copies >= np.floor(n * weights) - 1) and np.all(copies <= np.ceil(n * weights) + 1)
         assert np.array_equal(index, _systematic(weights, np.random.default_rng(9)))
+
+
+class _State:
+    """Stands in for an OMPL SE(2) state: the checker only reads these three."""
+
+    def __init__(self, x: float, y: float, yaw: float):
+        self.x, self.y, self.yaw = x, y, yaw
+
+    def getX(self) -> float:
+        return self.x
+
+    def getY(self) -> float:
+        return self.y
+
+    def getYaw(self) -> float:
+        return self.yaw
+
+
+def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_in_the_open():
+    from shelterbot.maps.cspace import CSpace
+
+    arena = load_map()[0]
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    cspace = CSpace(grid, 0.3, tail=(-0.28, 0.1))
+    rng = np.random.default_rng(4)
+    rows, cols = grid.shape
+    n = 4000
+    poses = np.column_stack(
+        [
+            rng.uniform(grid.x0 - 0.1, grid.x0 + cols * grid.resolution + 0.1, n),
+            rng.uniform(grid.y0 - 0.1, grid.y0 + rows * grid.resolution + 0.1, n),
+            rng.uniform(-4, 4, n),
+        ]
+    )
+    plain = cspace.valid_many(poses)
+    assert 0.1 < plain.mean() < 0.9  # both answers are common
+    check = cspace.state_checker()
+    assert [check(_State(*p)) for p in poses] == [cspace.valid(*p) for p in poses]
+    one_by_one = [cspace.all_valid(p[0:1], p[1:2], p[2:3]) for p in poses]
+    assert one_by_one == plain.tolist()
+    for k in range(0, n, 50):  # runs of poses: valid only when every one is
+        assert cspace.all_valid(poses[k : k + 50, 0], poses[k : k + 50, 1], poses[k : k + 50, 2]) == bool(
+            plain[k : k + 50].all()
+        )

@@ -30,11 +30,11 @@ def extract_fiducials(
     out = []
     rays = pixel_rays(camera)
     horizontal, bearing = rays.horizontal, rays.bearing
+    edges = np.linspace(0, camera.width, intervals + 1).astype(np.int64)
     for k in range(rows):
         row = round(horizon - spacing * (k + 1) * camera.height / 120)
         if not 0 <= row < camera.height:
             continue
-        edges = np.linspace(0, camera.width, intervals + 1).astype(np.int64)
         # the median, not the mean: an interval across a wall's edge would otherwise average a near
         # and a far wall into a distance to neither (measured: it misleads the filter)
         bearings, ranges, ok = _interval_medians(depth[row], horizontal[row], bearing[row], edges)

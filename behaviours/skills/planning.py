@@ -102,7 +102,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     bounds.setHigh(1, g.y0 + rows * g.resolution)
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda s: cspace.valid(s.getX(), s.getY(), s.getYaw()))
+    setup.setStateValidityChecker(cspace.state_checker())
     start_state, goal_state = space.allocState(), space.allocState()
     for state, pose in ((start_state, start), (goal_state, goal)):
         state.setX(pose[0])
