@@ -83,8 +83,9 @@ class OccupancyGrid:
     def to_cell(self, x, y):
         """(row, col) indices of points, clipped to the grid."""
         rows, cols = self.occupied.shape
-        j = np.clip(((np.asarray(x) - self.x0) / self.resolution).astype(np.int64), 0, cols - 1)
-        i = np.clip(((np.asarray(y) - self.y0) / self.resolution).astype(np.int64), 0, rows - 1)
+        # minimum/maximum, not clip: the same integers, without clip's per-call overhead on small arrays
+        j = np.minimum(np.maximum(((np.asarray(x) - self.x0) / self.resolution).astype(np.int64), 0), cols - 1)
+        i = np.minimum(np.maximum(((np.asarray(y) - self.y0) / self.resolution).astype(np.int64), 0), rows - 1)
         return i, j
 
     def cell_centre(self, i, j):
