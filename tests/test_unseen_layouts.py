@@ -1,0 +1,52 @@
+"""Arenas unlike the classic generator's: exploration reaches every part of an S-shaped route, and
+blocks in a corner or by a wall are collected, with clean sensors and noisy ones."""
+
+from pathlib import Path
+
+import pytest
+
+from shelterbot.engine.loader import load_mission
+from shelterbot.engine.runner import Engine
+from shelterbot.hal.sim import make_sim_hal
+from shelterbot.maps.families import generate
+from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose, Site
+from shelterbot.sim.faults import Faults
+from shelterbot.sim.scoring import score
+
+MISSIONS = Path(__file__).parent.parent / "missions"
+
+
+def test_exploration_enters_every_leg_of_an_s_corridor():
+    """No blocks to distract it: the primary's exploration alone must take the robot through both
+    doors of the S within 300 s, from whichever leg it starts in."""
+    arena = generate("s-corridor", 21).model_copy(update={"blocks": []})
+    x1, x2 = sorted(min(x for x, _ in wall) for wall in arena.obstacles)
+    mission = load_mission(MISSIONS / "primary.yaml")
+    hal = make_sim_hal(arena, mission.robot, 21)
+    entered: dict[int, float] = {}
+
+    def note_leg(engine: Engine) -> None:
+        x = hal.world.pose[0]
+        entered.setdefault(0 if x < x1 else 1 if x < x2 + 0.05 else 2, hal.world.time)
+
+    Engine(mission, hal, None, seed=21, duration_s=300.0, prior_map=arena.prior(), on_tick=note_leg).run()
+    assert sorted(entered) == [0, 1, 2], entered
+
+
+NOISY = Faults(camera_realism=1.0, sonar_dropout=0.1, encoder_slip=0.02, camera_drop=0.1)
+
+
+@pytest.mark.parametrize("faults", [Faults(), NOISY], ids=["clean", "noisy"])
+def test_a_block_in_a_corner_and_one_by_a_wall_are_both_collected(faults):
+    """0.15 m from each of two walls, and 0.10 m from one: both end up in the hopper."""
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3),
+        start=Pose(x=1.5, y=1.5, theta=3.9),
+        sites=[Site(x=2.2, y=2.4)],
+        blocks=[Block(x=0.15, y=0.15, colour="red"), Block(x=2.9, y=1.5, colour="blue")],
+    )
+    mission = load_mission(MISSIONS / "primary.yaml")
+    hal = make_sim_hal(arena, mission.robot, 2, faults)
+    Engine(mission, hal, None, seed=2, duration_s=240.0, prior_map=arena.prior()).run()
+    result = score(hal.world)
+    assert result.blocks_placed + result.blocks_held == 2
