@@ -116,7 +116,7 @@ def main() -> None:
         print(
             f"  [{done[0]}/{len(jobs)}] {row['mission']:<9} {row['map']:<40} "
             f"{'success' if row.get('success') else 'no tower':<9} blocks {row.get('blocks_collected')} "
-            f"wall {row['wall_s']:.0f} s {row['error'] if failed(row) else ''}",
+            f"tower at {row.get('tower_time_s')} s wall {row['wall_s']:.0f} s {row['error'] if failed(row) else ''}",
             flush=True,
         )
 

@@ -62,3 +62,18 @@ def _first_difference(a: list, b: list):
         if x != y:
             return k, str(x)[:300], str(y)[:300]
     return len(a), len(b)
+
+
+def test_a_batch_of_more_rounds_than_a_worker_runs_finishes():
+    """Regression (CPython gh-115634): with max_tasks_per_child, ProcessPoolExecutor stopped once a
+    worker retired with rounds still queued, and a 100-arena bench hung at its 50th round."""
+    code = (
+        "from shelterbot.tools import batch\n"
+        "batch.ROUNDS_PER_WORKER = 2\n"
+        "if __name__ == '__main__':\n"
+        "    jobs = [batch.Job('primary', seed=k, arena_seed=k, duration=1.0) for k in range(5)]\n"
+        "    rows = batch.run_local(jobs, 1, lambda row: None)\n"
+        "    print(sorted(r['seed'] for r in rows), {r['error'] for r in rows})\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.stdout.strip() == "[0, 1, 2, 3, 4] {'none'}", done.stdout + done.stderr

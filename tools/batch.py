@@ -177,26 +177,29 @@ def _one_numba_thread() -> None:
     numba.set_num_threads(1)
 
 
-ROUNDS_PER_WORKER = 50  # a worker process is renewed after this many rounds (bounds what any leak could hold)
+ROUNDS_PER_WORKER = 50  # a worker process is renewed after about this many rounds (bounds what any leak could hold)
 
 
 def run_local(jobs: list[Job], workers: int, on_done: Callable[[dict], None]) -> list[dict]:
     """Run the jobs over a local process pool; a worker runs round after round (each round is a pure
-    function of its job: a reused worker writes the same trace as a fresh one)."""
+    function of its job: a reused worker writes the same trace as a fresh one). The workers are
+    renewed by running the jobs in chunks, each on a new pool: ProcessPoolExecutor's own
+    max_tasks_per_child deadlocks on Python 3.11-3.14 once a worker retires with jobs still queued
+    (CPython gh-115634)."""
     rows = []
-    with ProcessPoolExecutor(
-        max_workers=workers, max_tasks_per_child=ROUNDS_PER_WORKER, initializer=_one_numba_thread
-    ) as pool:
-        futures = [pool.submit(run_job, job) for job in jobs]
-        try:
-            for future in as_completed(futures):
-                row = future.result()
-                rows.append(row)
-                on_done(row)
-        except KeyboardInterrupt:  # keep what finished; the caller writes it out
-            for future in futures:
-                future.cancel()
-            raise
+    chunk = max(1, workers) * ROUNDS_PER_WORKER
+    for first in range(0, len(jobs), chunk):
+        with ProcessPoolExecutor(max_workers=workers, initializer=_one_numba_thread) as pool:
+            futures = [pool.submit(run_job, job) for job in jobs[first : first + chunk]]
+            try:
+                for future in as_completed(futures):
+                    row = future.result()
+                    rows.append(row)
+                    on_done(row)
+            except KeyboardInterrupt:  # keep what finished; the caller writes it out
+                for future in futures:
+                    future.cancel()
+                raise
     return rows
 
 
