@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import multiprocessing
 import statistics
 import time
 from collections.abc import Callable, Iterable
@@ -177,6 +178,7 @@ def _one_numba_thread() -> None:
     numba.set_num_threads(1)
 
 
+_SPAWN = multiprocessing.get_context("spawn")  # a forked worker inherits numba's and OMPL's threads, and crashes
 ROUNDS_PER_WORKER = 50  # a worker process is renewed after about this many rounds (bounds what any leak could hold)
 
 
@@ -189,7 +191,7 @@ def run_local(jobs: list[Job], workers: int, on_done: Callable[[dict], None]) ->
     rows = []
     chunk = max(1, workers) * ROUNDS_PER_WORKER
     for first in range(0, len(jobs), chunk):
-        with ProcessPoolExecutor(max_workers=workers, initializer=_one_numba_thread) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_SPAWN, initializer=_one_numba_thread) as pool:
             futures = [pool.submit(run_job, job) for job in jobs[first : first + chunk]]
             try:
                 for future in as_completed(futures):
