@@ -200,7 +200,7 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_and_st
     summary = sim_json(str(primary), "--faults", "kidnap_at_s=60", "--seed", "2")
     assert summary["final_mission"] == "fallback"
     # lost at 60 s, and 15 s of it; judged lost once the fit has degraded (86 s on one host, 131.7 s
-    # on another: rounds differ across CPUs in numpy's vectorised transcendental functions)
+    # on another: rounds differ across CPUs, most likely in numpy's SIMD transcendental functions)
     assert 75 <= summary["fallback_switch_s"] <= 150
     assert any(t["blocks"] >= 3 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"])
 
@@ -210,9 +210,9 @@ def test_the_two_towers_example_builds_two_towers_side_by_side():
     their columns in a line (the scoring counts adjacent columns as one tower)."""
     import math
 
-    # A round repeats bit for bit on one machine, not across CPUs (numpy's vectorised sin, cos and exp
-    # differ in the last bit): seed 2 builds both towers on one host and collects 3 blocks on another,
-    # where seed 1 builds both. The example must build them in one of the two rounds.
+    # A round repeats bit for bit on one machine, not across CPUs (most likely numpy's SIMD sin, cos and
+    # exp, which take other paths with and without AVX-512): seed 2 builds both towers on one host and
+    # collects 3 blocks on another, where seed 1 builds both. The example must build them in one of the two.
     for seed in ("2", "1"):
         summary = sim_json(str(ROOT / "missions" / "examples" / "two_towers.yaml"), "--seed", seed)
         at_site = [t for t in summary["towers"] if t["distance_to_site_m"] <= 0.3]
