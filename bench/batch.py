@@ -16,13 +16,17 @@ from shelterbot.tools import batch
 from shelterbot.tools.batch import Job, run_job
 
 
-def rounds_per_minute(jobs: list[Job], workers: int, rounds_per_worker: int | None) -> float:
-    """Run the jobs over `workers` processes, each renewed after `rounds_per_worker` rounds."""
+def rounds_per_minute(jobs: list[Job], workers: int, reuse: bool) -> float:
+    """Run the jobs on `workers` processes: the batch's own way (`run_local`, workers reused), or a
+    fresh process per round."""
     start = time.perf_counter()
-    with ProcessPoolExecutor(
-        workers, max_tasks_per_child=rounds_per_worker, initializer=batch._one_numba_thread
-    ) as pool:
-        rows = list(pool.map(run_job, jobs))
+    if reuse:
+        rows = batch.run_local(jobs, workers, lambda row: None)
+    else:
+        with ProcessPoolExecutor(
+            workers, mp_context=batch._SPAWN, max_tasks_per_child=1, initializer=batch._one_numba_thread
+        ) as pool:
+            rows = list(pool.map(run_job, jobs))
     elapsed = time.perf_counter() - start
     errors = [r["error"] for r in rows if r["error"] != batch.NO_ERROR]
     if errors:
@@ -37,7 +41,7 @@ def main() -> None:
     n, duration = (6, 20.0) if opts.quick else (12, 120.0)
     jobs = [Job("primary", seed=k, arena_seed=700 + k, duration=duration) for k in range(n)]
     figures: dict = {"rounds": n, "round_s": duration, "cores": os.cpu_count()}
-    for label, reuse in (("reused", batch.ROUNDS_PER_WORKER), ("fresh", 1)):
+    for label, reuse in (("reused", True), ("fresh", False)):
         one = rounds_per_minute(jobs, 1, reuse)
         two = rounds_per_minute(jobs, 2, reuse)
         figures[label] = {

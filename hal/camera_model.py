@@ -59,7 +59,7 @@ def _all_rays(spec: CameraSpec) -> PixelRays:
     u, v = np.meshgrid(cols, rows)
     rays = _rays(spec, u, v)
     for array in (rays.dx, rays.dy, rays.dz):
-        array.flags.writeable = False
+        _read_only(array)
     return rays
 
 

@@ -82,23 +82,9 @@ class CSpace:
             theta,
         )
 
-    def valid_many(self, poses: np.ndarray) -> np.ndarray:
-        poses = np.atleast_2d(poses)
-        clearance = self.grid.clearance(poses[:, 0], poses[:, 1])
-        out = clearance >= self.outer
-        maybe = np.nonzero((clearance >= self.inner) & ~out)[0]
-        if maybe.size:
-            p = poses[maybe]
-            c, s = np.cos(p[:, 2:3]), np.sin(p[:, 2:3])
-            px = p[:, 0:1] + c * self.outline[:, 0] - s * self.outline[:, 1]
-            py = p[:, 1:2] + s * self.outline[:, 0] + c * self.outline[:, 1]
-            i, j = self.grid.to_cell(px, py)
-            out[maybe] = ~self.grid.occupied[i, j].any(axis=1)
-        return out
-
     def all_valid(self, x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> bool:
-        """Whether every pose is valid: the same answer as `valid_many(...).all()`, compiled, and
-        stopping at the first pose that collides."""
+        """Whether every pose (arrays of x, y, theta) is valid, stopping at the first that collides:
+        the clearance screen, then the footprint's outline looked up cell by cell."""
         g = self.grid
         return _all_valid(
             x,
@@ -211,8 +197,8 @@ def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # p
 
 @lazy_njit(cache=True, nogil=True)
 def _all_valid(xs, ys, cs, ss, dist, occ, x0, y0, res, ox, oy, inner, outer):  # pragma: no cover - compiled
-    """valid_many's arithmetic, pose by pose (inner and outer as float32: numpy compares in the
-    grid's float32)."""
+    """all_valid's poses one by one: cells by division by the resolution, inner and outer as float32
+    (the numpy check this replaced did both; `_valid_pose` multiplies and compares in float64)."""
     rows, cols = dist.shape
     for k in range(xs.size):
         x, y = xs[k], ys[k]

@@ -131,6 +131,22 @@ class _State:
         return self.yaw
 
 
+def numpy_footprint_check(cspace, poses: np.ndarray) -> np.ndarray:
+    """The vectorised check the compiled `all_valid` replaced, kept here as its reference: the
+    clearance screen, then the outline's cells for the poses in between."""
+    grid = cspace.grid
+    clearance = grid.clearance(poses[:, 0], poses[:, 1])
+    out = clearance >= cspace.outer
+    maybe = np.nonzero((clearance >= cspace.inner) & ~out)[0]
+    p = poses[maybe]
+    c, s = np.cos(p[:, 2:3]), np.sin(p[:, 2:3])
+    px = p[:, 0:1] + c * cspace.outline[:, 0] - s * cspace.outline[:, 1]
+    py = p[:, 1:2] + s * cspace.outline[:, 0] + c * cspace.outline[:, 1]
+    i, j = grid.to_cell(px, py)
+    out[maybe] = ~grid.occupied[i, j].any(axis=1)
+    return out
+
+
 def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_in_the_open():
     from shelterbot.maps.cspace import CSpace
 
@@ -147,13 +163,13 @@ def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_i
             rng.uniform(-4, 4, n),
         ]
     )
-    plain = cspace.valid_many(poses)
+    plain = numpy_footprint_check(cspace, poses)
     assert 0.1 < plain.mean() < 0.9  # both answers are common
     check = cspace.state_checker()
     assert [check(_State(*p)) for p in poses] == [cspace.valid(*p) for p in poses]
     one_by_one = [cspace.all_valid(p[0:1], p[1:2], p[2:3]) for p in poses]
     assert one_by_one == plain.tolist()
-    for k in range(0, n, 50):  # runs of poses: valid only when every one is
-        assert cspace.all_valid(poses[k : k + 50, 0], poses[k : k + 50, 1], poses[k : k + 50, 2]) == bool(
-            plain[k : k + 50].all()
-        )
+    runs = [(k, k + 3) for k in range(0, n, 3)]  # runs of poses: valid only when every one is
+    together = [cspace.all_valid(poses[a:b, 0], poses[a:b, 1], poses[a:b, 2]) for a, b in runs]
+    assert together == [bool(plain[a:b].all()) for a, b in runs]
+    assert any(together) and not all(together)
