@@ -14,6 +14,7 @@ if TYPE_CHECKING:  # annotations only: the engine never imports the skills it ho
     from ..behaviours.skills.block_memory import BlockMemory
     from ..behaviours.skills.control import StallDetector
     from ..behaviours.skills.driving import DriveSkill
+    from ..behaviours.skills.exploration_log import ExplorationLog
     from ..behaviours.skills.localization import ParticleFilter
     from ..behaviours.skills.mapping import RobotMap
     from ..hal.interfaces import (
@@ -88,7 +89,7 @@ class WorldModel:
     driving: DriveSkill | None = None  # the drive skill, with the last command it gave
     collision_from: EncoderReading | None = None  # the collision detector's last encoder reading
     stall: StallDetector | None = None
-    exploration_goals: list[tuple[float, float]] = field(default_factory=list)
+    exploration: ExplorationLog | None = None  # the exploration goals chosen, and which were reached
     released_towers: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, heading
     fetched_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)
     failed_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)

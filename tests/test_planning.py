@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from shelterbot.behaviours.skills.exploration_log import ExplorationLog
 from shelterbot.behaviours.skills.planning import (
     CSpace,
     PlannerConfig,
@@ -123,6 +124,37 @@ def test_exploration_goals_spread_out():
         goals.append((g[0], g[1]))
     gaps = [min(math.dist(a, b) for b in goals if b is not a) for a in goals]
     assert min(gaps) > 0.8  # spread over the 4.6 x 3 m arena, not clustered
+
+
+def test_an_exploration_goal_cut_short_is_drawn_again_until_its_area_is_given_up():
+    # A goal the robot never got to (a block sighting cut the drive short) is no reason to keep away
+    # from its area: challenge_2015's corner pocket was never entered because its one goal counted.
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    here = (arena.start.x, arena.start.y)
+    log = ExplorationLog()
+    first = exploration_goal(cspace, log.explored(), here, np.random.default_rng(1))
+    log.choose(first[:2])
+    log.settle(here)  # the next choice is made from the start again: the first goal was not reached
+    again = exploration_goal(cspace, log.explored(), here, np.random.default_rng(2))
+    assert math.dist(first[:2], again[:2]) < 1.0  # the same far area, drawn again
+    log.choose(again[:2])
+    log.settle(again[:2])  # reached this time: the area counts as explored
+    assert log.explored() == [again[:2]]
+    after = exploration_goal(cspace, log.explored(), here, np.random.default_rng(3))
+    assert math.dist(after[:2], again[:2]) > 1.5
+
+
+def test_an_area_the_robot_never_gets_to_is_given_up_after_three_attempts():
+    log = ExplorationLog()
+    for g in [(2.0, 1.0), (2.2, 1.1), (1.9, 0.8)]:
+        assert log.explored() == []
+        log.choose(g)
+        log.settle((0.0, 0.0))
+    assert sorted(log.explored()) == sorted([(2.0, 1.0), (2.2, 1.1), (1.9, 0.8)])
+    log.choose((-2.0, 1.0))  # one miss elsewhere does not close that area
+    log.settle((0.0, 0.0))
+    assert (-2.0, 1.0) not in log.explored()
 
 
 def test_construction_site_is_the_maps_or_the_roomiest_point():

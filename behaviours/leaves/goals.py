@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ..skills.exploration_log import ExplorationLog
 from ..skills.planning import (
     CSpace,
     deploy_stops,
@@ -18,7 +19,7 @@ from .places import cspace, footprint_cspace, reachable, site
 
 @register
 class ChooseExplorationGoal(Leaf):
-    """Pick the next exploration goal: a free pose far from every earlier goal. Succeeds."""
+    """Pick the next exploration goal: a free pose far from every goal explored so far. Succeeds."""
 
     kind = "ChooseExplorationGoal"
     reads = {"pose": "pose"}
@@ -28,12 +29,15 @@ class ChooseExplorationGoal(Leaf):
     def step(self) -> Status:
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
-        previous = self.ctx.world.exploration_goals
+        if self.ctx.world.exploration is None:
+            self.ctx.world.exploration = ExplorationLog()
+        log = self.ctx.world.exploration
+        log.settle(here)
         start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
-        goal = exploration_goal(cspace(self.ctx), previous, here, self.ctx.rng, reachable(self.ctx, start))
+        goal = exploration_goal(cspace(self.ctx), log.explored(), here, self.ctx.rng, reachable(self.ctx, start))
         if goal is None:
             return Status.FAILURE
-        previous.append((goal[0], goal[1]))
+        log.choose(goal)
         self.write("goal", list(goal))
         return Status.SUCCESS
 

@@ -1,0 +1,34 @@
+"""Which exploration goals the robot has chosen, and which it got to: the goals that count as explored."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass
+class ExplorationLog:
+    """The exploration goals in the order chosen. A goal counts as explored once the robot reached it,
+    or once its area was chosen `attempts` times without being reached (then it is given up)."""
+
+    reach_m: float = 0.4  # a goal is reached when the robot is this near it at the next choice
+    area_m: float = 0.6  # goals this near each other are attempts at one area
+    attempts: int = 3
+    goals: list[tuple[float, float]] = field(default_factory=list)
+    reached: list[bool] = field(default_factory=list)
+
+    def choose(self, goal: tuple[float, float]) -> None:
+        """Record a new goal, not yet reached."""
+        self.goals.append((float(goal[0]), float(goal[1])))
+        self.reached.append(False)
+
+    def settle(self, here: tuple[float, float]) -> None:
+        """Mark the last goal reached when the robot stands near it (call before choosing the next)."""
+        if self.goals and not self.reached[-1] and math.dist(self.goals[-1], here) <= self.reach_m:
+            self.reached[-1] = True
+
+    def explored(self) -> list[tuple[float, float]]:
+        """The goals to keep new goals away from: the reached ones and the areas given up."""
+        missed = [g for g, done in zip(self.goals, self.reached, strict=True) if not done]
+        given_up = [g for g in missed if sum(math.dist(g, o) <= self.area_m for o in missed) >= self.attempts]
+        return [g for g, done in zip(self.goals, self.reached, strict=True) if done] + given_up
