@@ -9,16 +9,20 @@ all rays at once; hits are accurate to about one cell.
 from __future__ import annotations
 
 import functools
+import os
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from ..common.lazy_jit import lazy_njit
+from ..common.thread_choice import ThreadChoice
 from .model import ArenaMap
 
 DEFAULT_RESOLUTION_M = 0.02
 SPHERE_STEPS = 30  # sphere-tracing steps before the dense march takes over
+PARALLEL_MIN_RAYS = 2048  # fewer rays are cast on one thread
+_CAST_THREADS = ThreadChoice(os.cpu_count() or 1)  # each ray is cast alone: any count gives the same
 
 
 @dataclass
@@ -58,6 +62,7 @@ class OccupancyGrid:
         step[self.distance < half] = 0.0
         self._step = step.ravel()
         self._step2d = np.ascontiguousarray(step / np.float32(self.resolution))  # in cells, for the kernel
+        self.step_cells = self._step2d.astype(np.float64)  # the same in float64, for the range model's kernel
 
     @classmethod
     def from_map(cls, arena: ArenaMap, include_hidden: bool, resolution: float = DEFAULT_RESOLUTION_M):
@@ -110,6 +115,7 @@ class OccupancyGrid:
             shape = np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(angle), np.shape(max_range))
             x, y, angle, limits = (_filled(shape, a) for a in (x, y, angle, max_range))
             out = np.empty(x.size, np.float32)
+            kernel = kernel if x.size >= PARALLEL_MIN_RAYS else _cast_rays_serial  # the same rays either way
             kernel(
                 x.ravel(),
                 y.ravel(),
@@ -220,6 +226,17 @@ def _cast_rays(xs, ys, angles, step, x0, y0, inv, max_ranges, out):  # pragma: n
         out[k], _ = cast_ray(xs[k], ys[k], angles[k], step, x0, y0, inv, max_ranges[k], np.float32(np.inf))
 
 
+@lazy_njit(cache=True, nogil=True)
+def _cast_rays_serial(xs, ys, angles, step, x0, y0, inv, max_ranges, out):  # pragma: no cover - compiled
+    """Every ray of `cast`, one after another: for the few rays of a sensor, where waking threads costs more."""
+    for k in range(xs.size):
+        out[k], _ = cast_ray(xs[k], ys[k], angles[k], step, x0, y0, inv, max_ranges[k], np.float32(np.inf))
+
+
+def _cast_parallel(*args) -> None:
+    _CAST_THREADS.run(_cast_rays, *args)
+
+
 @functools.cache
 def _cast_kernel():
     """The compiled caster (the same steps as `cast_numpy`, one ray at a time), or None without numba."""
@@ -227,4 +244,4 @@ def _cast_kernel():
         import numba  # noqa: F401 - only to know it is there
     except ImportError:  # numba is a dependency; this keeps the grid usable without it
         return None
-    return _cast_rays
+    return _cast_parallel

@@ -1,5 +1,5 @@
-"""The fast paths give what the plain ones give: the fused document-model kernel bit for bit, on any
-number of threads; the thread choice follows the faster count; vision on a large frame reports in
+"""The fast paths give what the plain ones give: the fused document-model kernel to float rounding,
+bit for bit on any number of threads; the thread choice follows the faster count; vision on a large frame reports in
 its own pixels what the detector finds on the shrunk copy."""
 
 import math
@@ -32,24 +32,27 @@ def random_beams(rng: np.random.Generator, n: int) -> Beams:
     )
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_the_fused_kernel_weighs_particles_bit_for_bit_as_the_numpy_path(monkeypatch, threads):
+def test_the_fused_kernel_weighs_particles_as_the_numpy_path_and_the_same_on_any_thread_count(monkeypatch):
     arena = load_map()[0]
     grid = OccupancyGrid.from_map(arena, include_hidden=False)
     pf = ParticleFilter(grid, LocalizationParams(particles=1000), np.random.default_rng(1))
     pf.reset_at((arena.start.x, arena.start.y, arena.start.theta), spread_xy=0.6, spread_theta=1.5)
     rng = np.random.default_rng(7)
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    p = pf.params
     try:
-        for n in range(2, 13):  # up to max_beams: numpy sums 8 and more pairwise
+        for n in range(2, 13):  # up to max_beams
             beams = random_beams(rng, n)
-            p = pf.params
             reach = np.minimum(beams.max_range.max(), beams.range + (p.max_deviation_m + CAST_MARGIN_M))
-            fused = document_log_likelihood(grid, pf.particles, beams, reach, p.max_deviation_m, p.alpha)
+            fused = {}
+            for threads in (1, 2):
+                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+                fused[threads] = document_log_likelihood(grid, pf.particles, beams, reach, p.max_deviation_m, p.alpha)
+            assert np.array_equal(fused[1], fused[2]), n
             monkeypatch.setattr(localization, "compiled_kernels", lambda: False)
             plain = pf.log_likelihood(pf.particles, beams)
             monkeypatch.undo()
-            assert np.array_equal(fused, plain), n
+            # the numpy path casts in float32: the two differ by rounding only, never by a cell
+            assert np.abs(fused[1] - plain).max() < 1e-4, n
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 

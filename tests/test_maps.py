@@ -140,6 +140,11 @@ def test_compiled_and_numpy_casts_agree():
     angle = rng.uniform(-math.pi, math.pi, 5000)
     compiled, plain = grid.cast(x, y, angle, 6.0), grid.cast_numpy(x, y, angle, 6.0)
     assert np.percentile(np.abs(compiled - plain), 99) <= grid.resolution
+    # a sensor's few rays are cast on one thread, many on several: the same distances either way
+    assert np.array_equal(
+        compiled,
+        np.concatenate([grid.cast(x[k : k + 50], y[k : k + 50], angle[k : k + 50], 6.0) for k in range(0, 5000, 50)]),
+    )
 
 
 @pytest.mark.parametrize(

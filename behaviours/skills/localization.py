@@ -288,7 +288,7 @@ class ParticleFilter:
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
         p = self.params
         if p.model == "document":
-            if compiled_kernels():  # one fused pass, bit for bit the numpy lines below
+            if compiled_kernels():  # one fused pass, the numpy lines below to float rounding
                 reach = np.minimum(beams.max_range.max(), beams.range + (p.max_deviation_m + CAST_MARGIN_M))
                 return document_log_likelihood(self.grid, particles, beams, reach, p.max_deviation_m, p.alpha)
             expected = self._expected(particles, beams, beyond=p.max_deviation_m + CAST_MARGIN_M)
