@@ -20,7 +20,7 @@ from ..maps.grid import OccupancyGrid
 from ..maps.model import BLOCK_SIZE_M, ArenaMap
 from ..maps.segments import SegmentSet
 from .arm import SimArm
-from .containment import free_start, keep_inside
+from .containment import clear_blocks_from_robot, free_start, keep_inside
 from .faults import Faults
 
 PHYSICS_HZ = 50  # 8 mm per step at the top speed: fine against 5 cm blocks, and half the cost of 100 Hz
@@ -115,6 +115,7 @@ class SimWorld:
                 (0.0, f"start moved from ({arena.start.x:.2f}, {arena.start.y:.2f}) to ({x:.2f}, {y:.2f})")
             )
         self._robot(x, y, arena.start.theta)
+        clear_blocks_from_robot(self)
         self.contact_points: list[tuple[float, float]] = []
         self.gripper_switch = False
         self._was_closed = False

@@ -203,6 +203,26 @@ def test_closing_the_door_on_the_tower_knocks_it_over():
     assert len(world.blocks) == 6
 
 
+def test_a_block_where_the_robot_starts_is_moved_clear_of_its_base_and_not_dragged_along():
+    """challenge_2012 puts a block on the start: inside the base, the physics dragged it along for
+    89 s and left it beside the site."""
+    hal, world = sim(open_arena(blocks=[Block(x=1.0, y=1.5, colour="red")]))
+    (block,) = world.blocks.values()
+    at_start = tuple(block.body.position)
+    assert math.hypot(at_start[0] - 1.0, at_start[1] - 1.5) > RSS.footprint_side / 2  # clear of the base
+    assert any("under the robot's start" in text for _, text in world.events)
+    hal.devices["drive"].set_velocity(4.0, 4.0)  # about 1 m ahead
+    wait(hal, 4.0)
+    hal.devices["drive"].stop()
+    assert world.pose[0] > 1.8
+    assert math.dist(tuple(block.body.position), at_start) < 0.1  # left where it was
+
+
+def test_a_block_in_the_drive_over_channel_at_the_start_stays_there():
+    hal, world = sim(open_arena(blocks=[Block(x=1.0, y=1.5, colour="red")]), profile=load_profile("drive_over"))
+    assert not any("under the robot's start" in text for _, text in world.events)
+
+
 def test_drive_over_collects_blocks_and_leaves_a_wall():
     profile = load_profile("drive_over")
     blocks = [Block(x=1.6 + 0.3 * k, y=1.5, colour="green") for k in range(3)]
