@@ -17,7 +17,7 @@ from ..hal.camera_model import pixel_rays
 from ..hal.profiles import CameraSpec
 from ..maps.model import BLOCK_SIZE_M
 from .camera_realism import EXPOSURE_S, STRIPE_RGB, frame_light, light_pass, make_clutter, texture_pass
-from .render_kernels import base_pass, finish_pass
+from .render_kernels import ball_pass, base_pass, box_pass, finish_pass
 from .world import SimWorld
 
 COLOURS_RGB = {
@@ -27,6 +27,7 @@ COLOURS_RGB = {
     "orange": (235, 120, 20),
     "green": (40, 160, 60),
 }
+_COLOURS = {name: np.array(rgb, np.float32) for name, rgb in COLOURS_RGB.items()}
 WALL_RGB = np.array((208, 206, 200), np.float32)
 FLOOR_RGB = np.array((96, 90, 84), np.float32)
 BACKGROUND_RGB = np.array((45, 45, 50), np.float32)
@@ -191,42 +192,50 @@ class CameraRenderer:
         rs, cs = window
         ca, sa = math.cos(ang), math.sin(ang)
         ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y  # ray origin in the box's frame
-        dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
-        dx = ca * dxw + sa * dyw
-        dy = -sa * dxw + ca * dyw
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tx1, tx2 = (-half_len - ox) / dx, (half_len - ox) / dx
-            ty1, ty2 = (-BLOCK_SIZE_M / 2 - oy) / dy, (BLOCK_SIZE_M / 2 - oy) / dy
-            tz1, tz2 = (0.0 - cz) / dzw, (height - cz) / dzw
-        near = np.stack([np.minimum(tx1, tx2), np.minimum(ty1, ty2), np.minimum(tz1, tz2)])
-        far = np.minimum(np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2)), np.maximum(tz1, tz2))
-        t_in = near.max(axis=0)
-        sub_depth = depth[rs, cs]
-        hit = (far >= t_in) & (t_in > 0) & (t_in < sub_depth)
-        if not hit.any():
-            return
-        face = near.argmax(axis=0)[hit]
-        shade = np.where(face == 2, 1.15, np.where(face == 0, 1.0, 0.82)).astype(np.float32)
-        sub_rgb = rgb[rs, cs]
-        sub_rgb[hit] = np.asarray(COLOURS_RGB[colour], np.float32) * shade[:, None]
-        sub_depth[hit] = t_in[hit]
+        f = np.float32
+        half_w = BLOCK_SIZE_M / 2
+        box_pass(
+            rgb,
+            depth,
+            rs.start,
+            rs.stop,
+            cs.start,
+            cs.stop,
+            wx,
+            wy,
+            self.dz,
+            f(ca),
+            f(sa),
+            f(-half_len - ox),
+            f(half_len - ox),
+            f(-half_w - oy),
+            f(half_w - oy),
+            f(0.0 - cz),
+            f(height - cz),
+            _COLOURS[colour],
+        )
 
     def _ball(self, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
         rs, cs = window
-        dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], self.dz[rs, cs]
         ox, oy, oz = -ox_, -oy_, -oz_  # the camera relative to the ball's centre
-        a = dxw * dxw + dyw * dyw + dzw * dzw
-        b = 2 * (ox * dxw + oy * dyw + oz * dzw)
+        f = np.float32
         c = ox * ox + oy * oy + oz * oz - r * r
-        disc = b * b - 4 * a * c
-        with np.errstate(invalid="ignore"):
-            t = (-b - np.sqrt(disc)) / (2 * a)
-        sub_depth = depth[rs, cs]
-        hit = (disc > 0) & (t > 0) & (t < sub_depth)
-        if not hit.any():
-            return
-        rgb[rs, cs][hit] = COLOURS_RGB[colour]
-        sub_depth[hit] = t[hit]
+        ball_pass(
+            rgb,
+            depth,
+            rs.start,
+            rs.stop,
+            cs.start,
+            cs.stop,
+            wx,
+            wy,
+            self.dz,
+            f(ox),
+            f(oy),
+            f(oz),
+            f(c),
+            _COLOURS[colour],
+        )
 
     def _windows(self, arr: np.ndarray, cx: float, cy: float, cz: float, th: float) -> list:
         """For every object, the image rows and columns it can cover (None when out of view)."""

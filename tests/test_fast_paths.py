@@ -1,6 +1,7 @@
 """The fast paths give what the plain ones give: the fused document-model kernel to float rounding,
-bit for bit on any number of threads; the thread choice follows the faster count; vision on a large frame reports in
-its own pixels what the detector finds on the shrunk copy."""
+bit for bit on any number of threads; the thread choice follows the faster count; vision on a large
+frame reports in its own pixels what the detector finds on the shrunk copy; the compiled footprint
+checks and the renderer's compiled box and ball passes answer as their numpy references."""
 
 import math
 
@@ -176,3 +177,93 @@ def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_i
     together = [cspace.all_valid(poses[a:b, 0], poses[a:b, 1], poses[a:b, 2]) for a, b in runs]
     assert together == [bool(plain[a:b].all()) for a, b in runs]
     assert any(together) and not all(together)
+
+
+def numpy_box(renderer, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
+    """The renderer's numpy slab test that `box_pass` replaced, kept as its reference."""
+    from shelterbot.maps.model import BLOCK_SIZE_M
+    from shelterbot.sim.camera import COLOURS_RGB
+
+    rs, cs = window
+    ca, sa = math.cos(ang), math.sin(ang)
+    ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y
+    dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], renderer.dz[rs, cs]
+    dx = ca * dxw + sa * dyw
+    dy = -sa * dxw + ca * dyw
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx1, tx2 = (-half_len - ox) / dx, (half_len - ox) / dx
+        ty1, ty2 = (-BLOCK_SIZE_M / 2 - oy) / dy, (BLOCK_SIZE_M / 2 - oy) / dy
+        tz1, tz2 = (0.0 - cz) / dzw, (height - cz) / dzw
+    near = np.stack([np.minimum(tx1, tx2), np.minimum(ty1, ty2), np.minimum(tz1, tz2)])
+    far = np.minimum(np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2)), np.maximum(tz1, tz2))
+    t_in = near.max(axis=0)
+    sub_depth = depth[rs, cs]
+    hit = (far >= t_in) & (t_in > 0) & (t_in < sub_depth)
+    if not hit.any():
+        return
+    face = near.argmax(axis=0)[hit]
+    shade = np.where(face == 2, 1.15, np.where(face == 0, 1.0, 0.82)).astype(np.float32)
+    sub_rgb = rgb[rs, cs]
+    sub_rgb[hit] = np.asarray(COLOURS_RGB[colour], np.float32) * shade[:, None]
+    sub_depth[hit] = t_in[hit]
+
+
+def numpy_ball(renderer, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
+    """The renderer's numpy ray-sphere test that `ball_pass` replaced, kept as its reference."""
+    from shelterbot.sim.camera import COLOURS_RGB
+
+    rs, cs = window
+    dxw, dyw, dzw = wx[rs, cs], wy[rs, cs], renderer.dz[rs, cs]
+    ox, oy, oz = -ox_, -oy_, -oz_
+    a = dxw * dxw + dyw * dyw + dzw * dzw
+    b = 2 * (ox * dxw + oy * dyw + oz * dzw)
+    c = ox * ox + oy * oy + oz * oz - r * r
+    disc = b * b - 4 * a * c
+    with np.errstate(invalid="ignore"):
+        t = (-b - np.sqrt(disc)) / (2 * a)
+    sub_depth = depth[rs, cs]
+    hit = (disc > 0) & (t > 0) & (t < sub_depth)
+    if not hit.any():
+        return
+    rgb[rs, cs][hit] = COLOURS_RGB[colour]
+    sub_depth[hit] = t[hit]
+
+
+@pytest.mark.parametrize("realism", [0.0, 1.0])
+def test_the_compiled_box_and_ball_passes_render_the_frames_the_numpy_ones_did(monkeypatch, realism):
+    from shelterbot.maps.model import Block
+    from shelterbot.sim.camera import CameraRenderer
+    from shelterbot.sim.faults import Faults
+
+    arena = load_map()[0]
+    rng = np.random.default_rng(3)
+    extra = [
+        Block(x=float(x), y=float(y), colour="green", theta=float(t)) for x, y, t in rng.uniform(0.3, 2.5, (12, 3))
+    ]
+    arena = arena.model_copy(update={"blocks": [*arena.blocks, *extra]})
+    drawn = {"box": 0, "ball": 0}  # objects the reference drew pixels of: the frames must show some
+
+    def counted(kind, reference):
+        def draw(renderer, rgb, depth, *args):
+            before = depth.copy()
+            reference(renderer, rgb, depth, *args)
+            drawn[kind] += int((before != depth).any())
+
+        return draw
+
+    frames = {}
+    for variant in ("compiled", "numpy"):
+        hal = make_sim_hal(arena, load_profile("rss2015"), 5, Faults(camera_realism=realism))
+        if variant == "numpy":
+            monkeypatch.setattr(CameraRenderer, "_box", counted("box", numpy_box))
+            monkeypatch.setattr(CameraRenderer, "_ball", counted("ball", numpy_ball))
+        poses = np.random.default_rng(11)
+        frames[variant] = []
+        for _ in range(40):
+            hal.world.set_pose(poses.uniform(0.3, 2.6), poses.uniform(0.3, 2.6), poses.uniform(-math.pi, math.pi))
+            frame = hal.devices["camera"].read()
+            frames[variant].append((frame.rgb.copy(), np.nan_to_num(frame.depth, nan=-1.0)))
+        monkeypatch.undo()
+    assert drawn["box"] >= 20 and drawn["ball"] >= 5
+    for (rgb_a, depth_a), (rgb_b, depth_b) in zip(frames["compiled"], frames["numpy"], strict=True):
+        assert np.array_equal(rgb_a, rgb_b) and np.array_equal(depth_a, depth_b)
