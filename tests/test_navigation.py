@@ -305,3 +305,16 @@ def test_a_loose_block_beside_the_site_is_collected_until_a_tower_stands_there()
     assert not near_a_tower(tower_places(ctx), *beside, 0.6)  # nothing released yet: a block to collect
     ctx.world.releases += 1  # a wall laid at the site (the drive-over design) records no tower position
     assert near_a_tower(tower_places(ctx), *beside, 0.6)
+
+
+def test_servoing_on_stops_short_of_a_tower_standing_beside_the_block():
+    """block-at-start 9007: a block 0.26 m from the first tower was servoed at, and the base's corner
+    knocked a column of the tower over."""
+    from shelterbot.behaviours.leaves.places import tower_in_the_way
+
+    half = RSS.footprint_side / 2
+    tower = [(3.6, 0.86, 0.0)]
+    assert tower_in_the_way((3.0, 0.68, 0.0), 0.6, half, tower)  # 0.18 m to the side of the line driven
+    assert not tower_in_the_way((3.0, 0.3, 0.0), 0.6, half, tower)  # 0.56 m to the side: the base passes
+    assert not tower_in_the_way((3.0, 0.68, math.pi), 0.6, half, tower)  # behind the robot
+    assert not tower_in_the_way((2.0, 0.86, 0.0), 0.6, half, tower)  # too far ahead to reach

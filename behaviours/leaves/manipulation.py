@@ -15,7 +15,7 @@ from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
 from .access import robot_profile
 from .driving import drive, stop
-from .places import TOWER_HALF_M, near_a_tower, tower_places
+from .places import TOWER_HALF_M, near_a_tower, tower_in_the_way, tower_places
 
 
 class ArmPoseArgs(LeafArgs):
@@ -65,7 +65,7 @@ class ApproachArgs(LeafArgs):
     blind_distance: float = arg(0.6, unit="m", description="creep straight on once the block is this near", gt=0)
     kp: float = arg(1.6, description="turn rate per radian of bearing", gt=0)
     tower_radius: float = arg(
-        0.6, unit="m", description="blocks this near a standing tower (the site once one was released) are its: not servoed at", gt=0
+        0.6, unit="m", description="blocks this near a tower (the site, after a release) are its: not servoed at", gt=0
     )
 
 
@@ -74,7 +74,8 @@ class ApproachBlock(Leaf):
     """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
     approaching slowly) and Block Aligned (creep straight on, the block now below the camera's view,
     until the gripper's bump switch closes). Runs; succeeds on the switch; fails when the block is
-    lost from view before it was aligned, or when a front bumper closes first. Put a timeout round it."""
+    lost from view before it was aligned, when a front bumper closes first, or when driving on would
+    hit a tower released beside the block. Put a timeout round it."""
 
     kind = "ApproachBlock"
     Args = ApproachArgs
@@ -90,6 +91,14 @@ class ApproachBlock(Leaf):
         self.pid = Pid(self.args.kp, 0.0, 0.05, limit=0.8)
         self.last_t = self.ctx.clock.now()
         self.missed = 0
+        self.ahead = 0.0  # the block's distance ahead when last seen (m)
+
+    def _tower_ahead(self, distance: float) -> bool:
+        pose = self.read("pose")
+        towers = self.ctx.world.released_towers
+        if pose is None or not towers:
+            return False
+        return tower_in_the_way(pose, distance, robot_profile(self.ctx).footprint_side / 2, towers)
 
     def step(self) -> Status:
         ctx = self.ctx
@@ -101,6 +110,9 @@ class ApproachBlock(Leaf):
             return Status.SUCCESS
         if bumpers.any_front:  # the base hit something before the block reached the jaws
             stop(ctx)
+            return Status.FAILURE
+        if self._tower_ahead(self.args.blind_distance if self.aligned else self.ahead):
+            stop(ctx)  # servoing on would push the base's corner into a tower standing by the block
             return Status.FAILURE
         if self.aligned:
             drive(ctx, self.args.creep, 0.0)
@@ -120,6 +132,7 @@ class ApproachBlock(Leaf):
             return Status.RUNNING
         self.missed = 0
         x, y = found[0].position_in_robot(frame.spec)
+        self.ahead = math.hypot(x, y)
         bearing = math.atan2(y, x)  # from the robot's centre, not the camera
         turn = self.pid(bearing, dt)
         near = math.hypot(x, y) < self.args.blind_distance

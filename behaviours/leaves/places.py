@@ -35,6 +35,18 @@ def near_a_tower(places: list[tuple[float, float]], x: float, y: float, radius: 
     return any(math.hypot(x - tx, y - ty) <= radius for tx, ty in places)
 
 
+def tower_in_the_way(pose, ahead_m: float, half_width_m: float, towers: list[tuple[float, float, float]]) -> bool:
+    """Whether driving straight on `ahead_m` from `pose` would bring the base (half-width
+    `half_width_m`, its front `half_width_m` ahead of the centre) into a released tower."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    for tx, ty, _ in towers:
+        dx, dy = tx - pose[0], ty - pose[1]
+        along, across = dx * c + dy * s, -dx * s + dy * c
+        if 0.0 < along < half_width_m + ahead_m + TOWER_HALF_BARE_M and abs(across) < half_width_m + TOWER_HALF_BARE_M:
+            return True
+    return False
+
+
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
     """The C-space of `grid` for this robot: its square base and the hopper behind it."""
     profile = robot_profile(ctx)
