@@ -219,7 +219,7 @@ def test_a_block_where_the_robot_starts_is_moved_clear_of_its_base_and_not_dragg
 
 
 def test_a_block_in_the_drive_over_channel_at_the_start_stays_there():
-    hal, world = sim(open_arena(blocks=[Block(x=1.0, y=1.5, colour="red")]), profile=load_profile("drive_over"))
+    _, world = sim(open_arena(blocks=[Block(x=1.0, y=1.5, colour="red")]), profile=load_profile("drive_over"))
     assert not any("under the robot's start" in text for _, text in world.events)
 
 
