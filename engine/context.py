@@ -91,7 +91,6 @@ class WorldModel:
     stall: StallDetector | None = None
     exploration: ExplorationLog | None = None  # the exploration goals chosen, and which were reached
     released_towers: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, heading
-    releases: int = 0  # towers or walls released so far: the site holds one from the first on
     fetched_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)
     failed_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)
 

@@ -288,25 +288,6 @@ def test_loose_blocks_round_the_goal_do_not_make_the_planner_drive_through_a_con
     assert np.hypot(dense[:, 0] - 1.9, dense[:, 1] - 1.5).min() > 0.2  # round the contact, not into it
 
 
-def test_a_loose_block_beside_the_site_is_collected_until_a_tower_stands_there():
-    """challenge_2012 (seed 9000): a block pushed along to 0.2 m from the site before any tower was
-    released was taken for the tower's and never collected; the round ended with a tower of five."""
-    from shelterbot.behaviours.leaves.places import near_a_tower, tower_places
-    from shelterbot.engine.blackboard import Blackboard
-    from shelterbot.engine.context import Devices, RunContext
-    from shelterbot.maps.model import Site
-
-    arena = ArenaMap(
-        bounds=Bounds(xmin=0, ymin=0, xmax=4.0, ymax=3.0), start=Pose(x=0.6, y=1.5), sites=[Site(x=3.0, y=1.5)]
-    )
-    hal = make_sim_hal(arena, RSS, 0)
-    ctx = RunContext(Blackboard([]), hal.clock, RSS, Devices.of(hal.devices), prior_map=arena.prior())
-    beside = (2.95, 1.3)
-    assert not near_a_tower(tower_places(ctx), *beside, 0.6)  # nothing released yet: a block to collect
-    ctx.world.releases += 1  # a wall laid at the site (the drive-over design) records no tower position
-    assert near_a_tower(tower_places(ctx), *beside, 0.6)
-
-
 def test_servoing_on_stops_short_of_a_tower_standing_beside_the_block():
     """block-at-start 9007: a block 0.26 m from the first tower was servoed at, and the base's corner
     knocked a column of the tower over."""

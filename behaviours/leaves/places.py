@@ -24,10 +24,9 @@ def site(ctx: RunContext) -> tuple[float, float]:
 
 
 def tower_places(ctx: RunContext) -> list[tuple[float, float]]:
-    """Where towers stand, (x, y) in m: the site once something was released, and each tower released.
-    A block near one is a tower's, never one to collect; before the first release none is."""
-    at_site = [site(ctx)] if ctx.world.releases else []
-    return [*at_site, *((tx, ty) for tx, ty, _ in ctx.world.released_towers)]
+    """The site and the towers released elsewhere, (x, y) in m: a block near one is a tower's,
+    never one to collect (a tower at the site may be one the robot did not release)."""
+    return [site(ctx), *((tx, ty) for tx, ty, _ in ctx.world.released_towers)]
 
 
 def near_a_tower(places: list[tuple[float, float]], x: float, y: float, radius: float) -> bool:
