@@ -66,13 +66,11 @@ class DetectCollision(Leaf):
 class RecoverArgs(LeafArgs):
     back_up: float = arg(0.2, unit="m", description="how far to back up (0: only turn)", ge=0)
     speed: float = arg(0.15, unit="m/s", description="backing and turning speed", gt=0)
-    turn: bool = arg(True, description="turn to a random heading after backing up (false: keep facing what was hit)")
 
 
 @register
 class RecoverFromCollision(Leaf):
-    """The collision state's motion: back up, then turn to a random heading (unless `turn` is false).
-    Runs, then succeeds.
+    """The collision state's motion: back up, then turn to a random heading. Runs, then succeeds.
     (Reset the localization after it with ResetLocalization, as the document does.)"""
 
     kind = "RecoverFromCollision"
@@ -92,7 +90,7 @@ class RecoverFromCollision(Leaf):
             back, sign = self._room(pose, back, angle, sign)
         self.back_until = now + back / self.args.speed
         self.turn = 1.2 * sign
-        self.turn_until = self.back_until + (angle / abs(self.turn) if self.args.turn else 0.0)
+        self.turn_until = self.back_until + angle / abs(self.turn)
 
     def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float]:
         """Blind backing up is what knocks over a tower just released behind the robot: back up only
