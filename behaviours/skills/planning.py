@@ -43,9 +43,7 @@ class PlannerConfig(BaseModel):
         description="OMPL's time to solve (a backstop: it stops at five times this)",
         json_schema_extra={"unit": "s"},
     )
-    iterations: int = Field(
-        5000, ge=1, description="OMPL planner iterations (counted, so plans repeat); then BFS, when allowed"
-    )
+    iterations: int = Field(20000, ge=1, description="OMPL planner iterations (counted, so plans repeat)")
     goal_tolerance_m: float = Field(0.05, gt=0)
     check_step_m: float = Field(0.025, gt=0, description="OMPL's motion checking step; under the C-space margin")
     simplify: bool = True
