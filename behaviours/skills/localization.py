@@ -127,10 +127,11 @@ CAST_MARGIN_M = 0.01  # a ray goes this much past the capped deviation, far abov
 
 
 def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-    """Systematic resampling (filterpy's `systematic_resample`, by a sorted search instead of its
-    Python loop): one offset in [0, 1) drawn from the run's generator (0.5 without one: a draw only
-    for display), then N evenly spaced picks."""
-    offset = float(rng.random()) if rng is not None else 0.5
+    """Systematic resampling (the indexes filterpy's `systematic_resample` gives, found by a sorted
+    search instead of its Python loop, without importing it and scipy): one offset, drawn from the
+    run's generator (a fixed seed without one, a draw only for display), then N evenly spaced picks."""
+    seed = int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345
+    offset = np.random.RandomState(seed).random_sample()  # the draw filterpy made after np.random.seed
     n = len(weights)
     positions = (offset + np.arange(n)) / n
     index = np.searchsorted(np.cumsum(weights), positions, side="right")
