@@ -194,20 +194,15 @@ def compiled_kernels() -> bool:
 
 
 @lazy_njit(cache=True, nogil=True)
-def cast_ray(px, py, angle, step, x0, y0, inv, limit_m, stop_m):  # pragma: no cover - compiled
-    """One ray by sphere tracing (float32 in, float32 out) and whether it met a wall short of its
-    limit; given up, as (inf, False), once past `stop_m` without meeting one."""
+def march(qx, qy, dx, dy, step, limit, stop):  # pragma: no cover - compiled
+    """Sphere tracing in cells from (qx, qy) along the unit (dx, dy) through `step` (cells a ray may
+    advance from each cell, 0 in walls): the distance to the first wall, at most `limit`, and whether
+    one was met; (inf, False) once past `stop` without one."""
     rows, cols = step.shape
-    limit = limit_m * inv
-    stop = np.float64(stop_m) * np.float64(inv)  # exact: the product of two float32
-    qx = (px - x0) * inv
-    qy = (py - y0) * inv
-    dx = np.cos(angle)
-    dy = np.sin(angle)
     t = 0.0
     while t < limit:
         if t >= stop:
-            return np.float32(np.inf), False
+            return np.inf, False
         j = int(qx + t * dx)
         i = int(qy + t * dy)
         j = 0 if j < 0 else cols - 1 if j >= cols else j
@@ -216,7 +211,18 @@ def cast_ray(px, py, angle, step, x0, y0, inv, limit_m, stop_m):  # pragma: no c
         if s == 0.0:
             break
         t += s
-    return np.float32(min(t, limit) / inv), True
+    return min(t, limit), True
+
+
+@lazy_njit(cache=True, nogil=True)
+def cast_ray(px, py, angle, step, x0, y0, inv, limit_m, stop_m):  # pragma: no cover - compiled
+    """One ray by sphere tracing (float32 in, float32 out) and whether it met a wall short of its
+    limit; given up, as (inf, False), once past `stop_m` without meeting one."""
+    stop = np.float64(stop_m) * np.float64(inv)  # exact: the product of two float32
+    t, met = march((px - x0) * inv, (py - y0) * inv, np.cos(angle), np.sin(angle), step, limit_m * inv, stop)
+    if not met:
+        return np.float32(np.inf), False
+    return np.float32(t / inv), True
 
 
 @lazy_njit(cache=True, nogil=True, parallel=True)

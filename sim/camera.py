@@ -188,54 +188,24 @@ class CameraRenderer:
             else:
                 self._ball(rgb, depth, windows[k], x - cx, y - cy, (bottom + top) / 2 - cz, half, colour, wx, wy)
 
-    def _box(self, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
+    def _pixels(self, window, wx, wy) -> tuple:
+        """The passes' first arguments after the images: the window's rows and columns, the rays."""
         rs, cs = window
+        return rs.start, rs.stop, cs.start, cs.stop, wx, wy, self.dz
+
+    def _box(self, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
         ca, sa = math.cos(ang), math.sin(ang)
         ox, oy = ca * -rel_x + sa * -rel_y, -sa * -rel_x + ca * -rel_y  # ray origin in the box's frame
         f = np.float32
         half_w = BLOCK_SIZE_M / 2
-        box_pass(
-            rgb,
-            depth,
-            rs.start,
-            rs.stop,
-            cs.start,
-            cs.stop,
-            wx,
-            wy,
-            self.dz,
-            f(ca),
-            f(sa),
-            f(-half_len - ox),
-            f(half_len - ox),
-            f(-half_w - oy),
-            f(half_w - oy),
-            f(0.0 - cz),
-            f(height - cz),
-            _COLOURS[colour],
-        )
+        slabs = (f(-half_len - ox), f(half_len - ox), f(-half_w - oy), f(half_w - oy), f(0.0 - cz), f(height - cz))
+        box_pass(rgb, depth, *self._pixels(window, wx, wy), f(ca), f(sa), *slabs, _COLOURS[colour])
 
     def _ball(self, rgb, depth, window, ox_, oy_, oz_, r, colour, wx, wy) -> None:
-        rs, cs = window
         ox, oy, oz = -ox_, -oy_, -oz_  # the camera relative to the ball's centre
         f = np.float32
         c = ox * ox + oy * oy + oz * oz - r * r
-        ball_pass(
-            rgb,
-            depth,
-            rs.start,
-            rs.stop,
-            cs.start,
-            cs.stop,
-            wx,
-            wy,
-            self.dz,
-            f(ox),
-            f(oy),
-            f(oz),
-            f(c),
-            _COLOURS[colour],
-        )
+        ball_pass(rgb, depth, *self._pixels(window, wx, wy), f(ox), f(oy), f(oz), f(c), _COLOURS[colour])
 
     def _windows(self, arr: np.ndarray, cx: float, cy: float, cz: float, th: float) -> list:
         """For every object, the image rows and columns it can cover (None when out of view)."""

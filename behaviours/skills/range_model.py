@@ -12,29 +12,9 @@ import numpy as np
 
 from ...common.lazy_jit import lazy_njit
 from ...common.thread_choice import ThreadChoice
-from ...maps.grid import OccupancyGrid
+from ...maps.grid import OccupancyGrid, march
 
 _THREADS = ThreadChoice(os.cpu_count() or 1)
-
-
-@lazy_njit(cache=True, nogil=True)
-def _march(qx, qy, dx, dy, step, limit, stop):  # pragma: no cover - compiled
-    """Sphere tracing in cells from (qx, qy) along the unit (dx, dy): the distance to the first wall,
-    at most `limit`, and whether one was met; (inf, False) once past `stop` without one."""
-    rows, cols = step.shape
-    t = 0.0
-    while t < limit:
-        if t >= stop:
-            return np.inf, False
-        j = int(qx + t * dx)
-        i = int(qy + t * dy)
-        j = 0 if j < 0 else cols - 1 if j >= cols else j
-        i = 0 if i < 0 else rows - 1 if i >= rows else i
-        s = step[i, j]
-        if s == 0.0:
-            break
-        t += s
-    return min(t, limit), True
 
 
 @lazy_njit(cache=True, nogil=True, parallel=True)
@@ -51,7 +31,7 @@ def _kernel(
             qy = qy0 + (s * bx[b] + c * by[b]) * inv
             dx, dy = c * bcos[b] - s * bsin[b], s * bcos[b] + c * bsin[b]  # the beam's heading, rotated
             limit = reach[b] * inv
-            hit, _ = _march(qx, qy, dx, dy, step, limit, np.inf)
+            hit, _ = march(qx, qy, dx, dy, step, limit, np.inf)
             expected = hit / inv
             # A cone's edges matter only if they meet a wall nearer than its centre does, and not at
             # all once the centre's deviation is capped: cast them that far, no further.
@@ -59,7 +39,7 @@ def _kernel(
                 for k in (-1.0, 1.0):
                     ex = dx * spread_cos[b] - k * dy * spread_sin[b]
                     ey = dy * spread_cos[b] + k * dx * spread_sin[b]
-                    edge, nearer = _march(qx, qy, ex, ey, step, limit, hit)
+                    edge, nearer = march(qx, qy, ex, ey, step, limit, hit)
                     if nearer:
                         expected = min(expected, edge / inv)
             deviation = min(abs(expected - brange[b]), cap)
