@@ -62,7 +62,11 @@ class OccupancyGrid:
         step[self.distance < half] = 0.0
         self._step = step.ravel()
         self._step2d = np.ascontiguousarray(step / np.float32(self.resolution))  # in cells, for the kernel
-        self.step_cells = self._step2d.astype(np.float64)  # the same in float64, for the range model's kernel
+
+    @functools.cached_property
+    def step_cells(self) -> np.ndarray:
+        """The ray step field in cells as float64, for the range model's kernel (made on first use)."""
+        return self._step2d.astype(np.float64)
 
     @classmethod
     def from_map(cls, arena: ArenaMap, include_hidden: bool, resolution: float = DEFAULT_RESOLUTION_M):

@@ -178,9 +178,8 @@ def sim_json(*args: str) -> dict:
 
 def test_kidnapped_the_primary_finds_itself_again_and_builds_its_tower():
     """Kidnapped a minute in, the primary's filter raises a doubt, its global check finds the robot
-    again, and the primary builds its tower without the fallback: in most rounds, not every one (a
-    robot kidnapped while it collects a block moves too little for the check to decide within the
-    15 s the engine waits; 12-14 of seeds 1-16 built without the fallback), so two of three seeds."""
+    again, and the primary builds its tower without the fallback, in two of three seeds (a robot
+    kidnapped while it collects a block can move too little for the check to decide in time)."""
     found = 0
     for seed in ("1", "2", "3"):
         summary = sim_json("--faults", "kidnap_at_s=60", "--seed", seed)

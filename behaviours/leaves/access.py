@@ -5,6 +5,7 @@ from __future__ import annotations
 from ...engine.registry import RunContext
 from ...maps.grid import OccupancyGrid
 from ..skills.block_memory import BlockMemory
+from ..skills.exploration_log import ExplorationLog
 from ..skills.mapping import RobotMap
 
 
@@ -23,6 +24,13 @@ def robot_map(ctx: RunContext) -> RobotMap:
             raise RuntimeError("this run has no prior map (give the HAL a map)")
         ctx.world.robot_map = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))
     return ctx.world.robot_map
+
+
+def exploration_log(ctx: RunContext) -> ExplorationLog:
+    """The exploration goals chosen so far, and which were reached."""
+    if ctx.world.exploration is None:
+        ctx.world.exploration = ExplorationLog()
+    return ctx.world.exploration
 
 
 def block_memory(ctx: RunContext) -> BlockMemory:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.exploration_log import ExplorationLog
 from ..skills.planning import (
     CSpace,
     deploy_stops,
@@ -13,7 +12,7 @@ from ..skills.planning import (
     in_mask,
     stop_clear_of,
 )
-from .access import block_memory, robot_map, robot_profile
+from .access import block_memory, exploration_log, robot_map, robot_profile
 from .places import cspace, footprint_cspace, reachable, site
 
 
@@ -29,9 +28,7 @@ class ChooseExplorationGoal(Leaf):
     def step(self) -> Status:
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
-        if self.ctx.world.exploration is None:
-            self.ctx.world.exploration = ExplorationLog()
-        log = self.ctx.world.exploration
+        log = exploration_log(self.ctx)
         log.settle(here)
         start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
         goal = exploration_goal(cspace(self.ctx), log.explored(), here, self.ctx.rng, reachable(self.ctx, start))

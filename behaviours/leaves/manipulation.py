@@ -135,7 +135,7 @@ class ApproachBlock(Leaf):
         self.ahead = math.hypot(x, y)
         bearing = math.atan2(y, x)  # from the robot's centre, not the camera
         turn = self.pid(bearing, dt)
-        near = math.hypot(x, y) < self.args.blind_distance
+        near = self.ahead < self.args.blind_distance
         if near and abs(bearing) < self.args.aligned_within:
             self.aligned = True
             drive(ctx, self.args.creep, 0.0)

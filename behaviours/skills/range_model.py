@@ -14,7 +14,7 @@ from ...common.lazy_jit import lazy_njit
 from ...common.thread_choice import ThreadChoice
 from ...maps.grid import OccupancyGrid, march
 
-_THREADS = ThreadChoice(os.cpu_count() or 1)
+_THREADS = ThreadChoice(os.cpu_count() or 1)  # the particles are weighed each alone: any count gives the same
 
 
 @lazy_njit(cache=True, nogil=True, parallel=True)
