@@ -179,6 +179,50 @@ def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_i
     assert any(together) and not all(together)
 
 
+def test_the_compiled_motion_check_answers_as_ompls_own_discrete_validator():
+    """Every motion the planner's compiled validator judges, OMPL's default validator (the
+    validity callback at each of its steps) judges the same: so plans are the same."""
+    ob = pytest.importorskip("ompl.base")
+    og = pytest.importorskip("ompl.geometric")
+    from shelterbot.behaviours.skills.planning import _compiled_motion_validator
+    from shelterbot.maps.cspace import CSpace
+
+    arena = load_map()[0]
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    cspace = CSpace(grid, 0.3, tail=(-0.28, 0.1))
+    space = ob.SE2StateSpace()
+    bounds = ob.RealVectorBounds(2)
+    rows, cols = grid.shape
+    bounds.setLow(0, grid.x0)
+    bounds.setHigh(0, grid.x0 + cols * grid.resolution)
+    bounds.setLow(1, grid.y0)
+    bounds.setHigh(1, grid.y0 + rows * grid.resolution)
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(cspace.state_checker())
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(0.025 / space.getMaximumExtent())
+    setup.setPlanner(og.RRT(info))
+    setup.setup()
+    compiled = _compiled_motion_validator(ob, info, space, cspace)
+    rng = np.random.default_rng(5)
+    a, b = space.allocState(), space.allocState()
+    answers = []
+    for _ in range(3000):
+        x = rng.uniform(grid.x0, grid.x0 + cols * grid.resolution)
+        y = rng.uniform(grid.y0, grid.y0 + rows * grid.resolution)
+        a.setX(x)
+        a.setY(y)
+        a.setYaw(rng.uniform(-math.pi, math.pi))  # across the +-pi seam too
+        b.setX(x + rng.uniform(-0.6, 0.6))
+        b.setY(y + rng.uniform(-0.6, 0.6))
+        b.setYaw(rng.uniform(-math.pi, math.pi))
+        ompl_says = info.checkMotion(a, b)  # the default validator, set up by SimpleSetup
+        assert compiled.checkMotion(a, b) == ompl_says
+        answers.append(ompl_says)
+    assert 0.1 < np.mean(answers) < 0.9  # both answers are common
+
+
 def numpy_box(renderer, rgb, depth, window, rel_x, rel_y, ang, half_len, height, cz, colour, wx, wy) -> None:
     """The renderer's numpy slab test that `box_pass` replaced, kept as its reference."""
     from shelterbot.maps.model import BLOCK_SIZE_M

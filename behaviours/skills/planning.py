@@ -111,6 +111,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(config.check_step_m / max(space.getMaximumExtent(), 1e-9))
+    info.setMotionValidator(_compiled_motion_validator(ob, info, space, cspace))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
     reason = "no path within the time budget"
@@ -143,6 +144,19 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
             return PlanResult(path, config.algorithm, time.perf_counter() - t0)
         reason = "the path failed the dense check"
     return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
+
+
+def _compiled_motion_validator(ob, info, space, cspace: CSpace):
+    """OMPL's discrete motion check (the same poses, the same answers) in one compiled call a motion
+    instead of a Python validity callback at every step."""
+    check = cspace.motion_checker()
+    segments = space.validSegmentCount
+
+    class CompiledMotionValidator(ob.MotionValidator):
+        def checkMotion(self, a, b) -> bool:  # OMPL's name
+            return check(a, b, segments(a, b))
+
+    return CompiledMotionValidator(info)
 
 
 def _seed_ompl(ou, seed: int) -> None:
