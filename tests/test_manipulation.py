@@ -120,6 +120,34 @@ tree:
     assert gap < 0.07  # side by side behind the robot: a one-block-high wall
 
 
+@pytest.mark.parametrize("realism", [0.0, 1.0])
+@pytest.mark.parametrize("offset", [0.03, -0.035])
+def test_the_drive_over_robot_lines_up_on_a_near_block_off_its_centre_line_and_takes_it_in(tmp_path, offset, realism):
+    """A block already near (inside the approach's blind distance) and 3-3.5 cm to one side, where
+    the channel's skirts would push it: the robot turns until it is centred and takes it in, and a
+    block farther off does not take its place as it slides below the view."""
+    mission = tmp_path / "drive_over.yaml"
+    mission.write_text(
+        """
+mission: drive over one
+robot: drive_over
+round: {duration_s: 30}
+blackboard:
+  block_visible: {type: bool}
+  blocks_stored: {type: int}
+tree:
+  timeout: {seconds: 25, child: DriveOverBlock}
+"""
+    )
+    arena = room(blocks=[Block(x=1.56, y=1.5 + offset, colour="green"), Block(x=2.2, y=1.5 - 0.33, colour="blue")])
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 3, faults=Faults(camera_realism=realism))
+    engine = Engine(loaded, hal, None, seed=3, prior_map=arena.prior())
+    result = engine.run()
+    assert result.outcome == "success", result
+    assert hal.world.channel == ["green"] and engine.board.get("blocks_stored") == 1
+
+
 def test_an_arm_leaf_does_not_validate_for_the_drive_over_robot(tmp_path):
     from shelterbot.common.errors import UserError
 

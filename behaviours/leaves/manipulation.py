@@ -308,13 +308,25 @@ class DeployTower(_ReleaseDrivingOn):
             robot_map(self.ctx).add_obstacle([(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)])
 
 
+class DriveOverArgs(ApproachArgs):
+    centred_within: float = arg(
+        0.008, unit="m", description="the block's offset from the channel's centre line that counts as lined up", gt=0
+    )
+    overshoot: float = arg(
+        0.12, unit="m", description="drive this far past the block's last seen place, then give up", gt=0
+    )
+
+
 @register
 class DriveOverBlock(ApproachBlock):
     """The alternate design's collection: line up on the block in view and drive over it until the
-    channel under the base takes it in. Runs; succeeds when the channel's count goes up; fails when
-    the block is lost from view before it was lined up."""
+    channel under the base takes it in. Near the block it turns on the spot until the block is on
+    the channel's centre line, and it steers on while the block is in view. Runs; succeeds when the
+    channel's count goes up; fails when the block is lost from view before it was lined up, when a
+    front bumper closes (a skirt pushes the block), or when it drove past the block's place."""
 
     kind = "DriveOverBlock"
+    Args = DriveOverArgs
     uses_gripper = False
     writes = {"block_visible": "bool", "blocks_stored": "int"}
     reads = {"blocks_stored": "int"}
@@ -323,14 +335,66 @@ class DriveOverBlock(ApproachBlock):
     def start(self) -> None:
         super().start()
         self.count = need(self.ctx.devices.channel, "channel").count()
+        self.blind_since: float | None = None  # when the lined-up block left the camera's view
+        self.target: tuple[float, float] | None = None  # where the block was last seen (robot frame)
+
+    def _same_block(self, seen: list[tuple[float, float]]) -> tuple[float, float] | None:
+        """The nearest block seen; once near, only the one followed, where it was or nearer (a blob
+        cut by the frame's lower edge reads farther than it is, and another block must not take its
+        place as it slides below the view)."""
+        if self.target is None or self.target[0] >= self.args.blind_distance:
+            return seen[0]
+        tx, ty = self.target
+        best = None
+        for x, y in seen:
+            near = min(x, tx)
+            lateral = near * y / x if x > 0 else math.inf  # on the same bearing, at the nearer distance
+            if abs(lateral - ty) < 0.04 and (best is None or abs(lateral - ty) < abs(best[1] - ty)):
+                best = (near, lateral)
+        return best
 
     def step(self) -> Status:
-        if need(self.ctx.devices.channel, "channel").count() > self.count:
-            stop(self.ctx)
+        ctx = self.ctx
+        if need(ctx.devices.channel, "channel").count() > self.count:
+            stop(ctx)
             self.write("blocks_stored", self.read("blocks_stored") + 1)
             return Status.SUCCESS
-        status = super().step()
-        return Status.RUNNING if status == Status.SUCCESS else status
+        now = ctx.clock.now()
+        dt, self.last_t = now - self.last_t, now
+        if ctx.read("bumpers").any_front or self._tower_ahead(self.ahead):
+            stop(ctx)
+            return Status.FAILURE
+        frame = ctx.read("camera")
+        if frame is None:  # no news: the last command stands
+            return Status.RUNNING
+        found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision)
+        found = self._loose(found, frame.spec) if found else found
+        self.write("block_visible", bool(found))
+        target = self._same_block([b.position_in_robot(frame.spec) for b in found]) if found else None
+        if target is not None:
+            self.missed, self.blind_since = 0, None
+            x, y = self.target = target
+            self.ahead = math.hypot(x, y)
+            turn = self.pid(math.atan2(y, x), dt)
+            if self.ahead >= self.args.blind_distance:
+                drive(ctx, self.args.speed if abs(math.atan2(y, x)) < 0.3 else 0.0, turn)
+                return Status.RUNNING
+            self.aligned = abs(y) <= self.args.centred_within
+            drive(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
+            return Status.RUNNING
+        if not self.aligned:
+            self.missed += 1
+            if self.missed > 3:
+                stop(ctx)
+                return Status.FAILURE
+            return Status.RUNNING
+        if self.blind_since is None:  # below the view now: straight on over it
+            self.blind_since = now
+        if (now - self.blind_since) * self.args.creep > self.ahead + self.args.overshoot:
+            stop(ctx)  # the channel should have taken it by now
+            return Status.FAILURE
+        drive(ctx, self.args.creep, 0.0)
+        return Status.RUNNING
 
 
 class ReleaseArgs(LeafArgs):
