@@ -148,6 +148,59 @@ tree:
     assert hal.world.channel == ["green"] and engine.board.get("blocks_stored") == 1
 
 
+def test_the_drive_over_robot_lays_its_wall_by_a_site_that_lies_on_an_obstacles_face(tmp_path):
+    """The map's site on an obstacle's face (as construction_map_2012's): no stop lies within 0.2 m of
+    it (the base keeps its margin from the face), so the robot stops farther off, its wall along the
+    face. It used to be sent to the site itself, a goal no plan reaches, for the rest of the round."""
+    import shutil
+
+    from shelterbot.maps.model import Site
+
+    shutil.copytree(EXAMPLES.parent / "shared", tmp_path / "shared")
+    mission = tmp_path / "wall.yaml"
+    mission.write_text(
+        """
+mission: lay a wall
+robot: drive_over
+round: {duration_s: 90}
+include: [shared/common.yaml]
+blackboard:
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+tree:
+  parallel:
+    policy: selected
+    selected: [lay]
+    children:
+      - repeat: {child: {Localize: {particles: 600}}}
+      - sequence:
+          name: lay
+          children:
+            - set: {blocks_stored: 6}
+            - wait: 1.0
+            - ChooseSite: {drive_out: 0.5}
+            - PlanPath: {planner: rrt}
+            - FollowPath: {max_speed: 0.25}
+            - TurnToGoal
+            - ReleaseChannel: {distance: 0.45}
+"""
+    )
+    face = [(3.0, 0.8), (3.4, 0.8), (3.4, 2.2), (3.0, 2.2)]
+    arena = room(sites=[Site(x=3.0, y=1.5)], obstacles=[face])
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 1)
+    hal.world.channel = ["red", "green", "blue", "yellow", "orange", "red"]
+    result = Engine(loaded, hal, None, seed=1, prior_map=arena.prior()).run()
+    assert result.outcome == "success", result
+    laid = [b.body.position for b in hal.world.blocks.values()]
+    assert not hal.world.channel and len(laid) == 6
+    assert all(math.hypot(x - 3.0, y - 1.5) <= 0.4 for x, y in laid)
+    xs = sorted(x for x, _ in laid)
+    assert xs[-1] - xs[0] < 0.05  # a row along the face
+
+
 def test_an_arm_leaf_does_not_validate_for_the_drive_over_robot(tmp_path):
     from shelterbot.common.errors import UserError
 

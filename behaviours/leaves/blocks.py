@@ -83,10 +83,13 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, ma
 
 
 def way_in_clear(ctx: RunContext, space: CSpace, at: tuple[float, float], block: tuple[float, float]) -> bool:
-    """Whether the robot can drive straight from `at` to the block until its jaws close on it, with no
-    wall in the way (visual servoing drives at the block and sees no wall)."""
+    """Whether the robot can drive straight from `at` to the block until its jaws close on it (a
+    channel robot: until the base is over it), with no wall in the way (visual servoing drives at
+    the block and sees no wall)."""
     heading = math.atan2(block[1] - at[1], block[0] - at[0])
-    grasp = robot_profile(ctx).footprint_side / 2 + 0.07  # the base's centre to the block, jaws closed
+    profile = robot_profile(ctx)
+    # the base's centre to the block at the end: jaws closed, or the channel taking it in
+    grasp = 0.05 if profile.channel is not None else profile.footprint_side / 2 + 0.07
     run = math.hypot(block[0] - at[0], block[1] - at[1]) - grasp
     if run <= 0:
         return True

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
+from ...maps.model import BLOCK_SIZE_M
 from ..skills.planning import (
     CSpace,
     deploy_stops,
@@ -106,18 +107,30 @@ class ChooseSite(Leaf):
         loose = [(b.x, b.y) for b in block_memory(self.ctx).blocks]  # blocks seen round the site
         half = profile.footprint_side / 2
         goal = None
-        for max_offset in (0.2, 0.45):  # farther off only when the towers standing leave no room near
+        for max_offset in (0.2, 0.45):  # farther off only when towers or walls leave no room near
             stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, max_offset, towers)
             reached = [list(p) for p in stops if in_mask(mask, space, p[0], p[1])]
             clear = [p for p in reached if stop_clear_of(p, loose, half, back, self.args.drive_out)]
+            if profile.channel is not None:  # a wall is laid under the base: the stop whose wall ends nearest
+                clear, reached = (sorted(c, key=lambda p: self._wall_reach(p, (x, y), half)) for c in (clear, reached))
             goal = next(iter(clear or reached), None)  # a block under the stop only when no stop is clear
-            if goal is not None or not towers:
+            if goal is not None:
                 break
         if goal is None:
             goal = list(stops[0]) if stops else [x, y, approach]
         goal = [float(v) for v in goal]
         self.write("goal", goal)
         return Status.SUCCESS
+
+    def _wall_reach(self, stop: list[float], site: tuple[float, float], half: float) -> float:
+        """How far from the site the farther end of the wall a channel lays at `stop` lies: its
+        blocks in a row from the base's rear edge forward, one per block in the channel."""
+        channel = self.ctx.devices.channel
+        n = max(channel.count(), 1) if channel is not None else 6
+        first = -half + BLOCK_SIZE_M / 2
+        c, s = math.cos(stop[2]), math.sin(stop[2])
+        ends = (first, first + (n - 1) * BLOCK_SIZE_M)
+        return max(math.hypot(stop[0] + u * c - site[0], stop[1] + u * s - site[1]) for u in ends)
 
     def _beside(self, space: CSpace, mask, last: tuple[float, float, float], back: float) -> list[float] | None:
         """A pose from which reversing straight back `back_in` puts the hopper beside the last tower,

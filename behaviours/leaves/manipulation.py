@@ -313,7 +313,7 @@ class DriveOverArgs(ApproachArgs):
         0.008, unit="m", description="the block's offset from the channel's centre line that counts as lined up", gt=0
     )
     overshoot: float = arg(
-        0.12, unit="m", description="drive this far past the block's last seen place, then give up", gt=0
+        0.12, unit="m", description="creep this far past where the block was when it came near, then give up", gt=0
     )
 
 
@@ -335,7 +335,8 @@ class DriveOverBlock(ApproachBlock):
     def start(self) -> None:
         super().start()
         self.count = need(self.ctx.devices.channel, "channel").count()
-        self.blind_since: float | None = None  # when the lined-up block left the camera's view
+        self.crept = 0.0  # metres driven on, lined up, since the block came near
+        self.near_at: float | None = None  # the block's distance when it first came near
         self.target: tuple[float, float] | None = None  # where the block was last seen (robot frame)
 
     def _same_block(self, seen: list[tuple[float, float]]) -> tuple[float, float] | None:
@@ -372,28 +373,35 @@ class DriveOverBlock(ApproachBlock):
         self.write("block_visible", bool(found))
         target = self._same_block([b.position_in_robot(frame.spec) for b in found]) if found else None
         if target is not None:
-            self.missed, self.blind_since = 0, None
+            self.missed = 0
             x, y = self.target = target
             self.ahead = math.hypot(x, y)
             turn = self.pid(math.atan2(y, x), dt)
             if self.ahead >= self.args.blind_distance:
                 drive(ctx, self.args.speed if abs(math.atan2(y, x)) < 0.3 else 0.0, turn)
                 return Status.RUNNING
+            if self.near_at is None:
+                self.near_at = self.ahead
             self.aligned = abs(y) <= self.args.centred_within
             drive(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
-            return Status.RUNNING
+            return self._creeping(dt)
         if not self.aligned:
             self.missed += 1
             if self.missed > 3:
                 stop(ctx)
                 return Status.FAILURE
             return Status.RUNNING
-        if self.blind_since is None:  # below the view now: straight on over it
-            self.blind_since = now
-        if (now - self.blind_since) * self.args.creep > self.ahead + self.args.overshoot:
-            stop(ctx)  # the channel should have taken it by now
+        drive(ctx, self.args.creep, 0.0)  # below the view now: straight on over it
+        return self._creeping(dt)
+
+    def _creeping(self, dt: float) -> Status:
+        """Count the creep; fail once it went past where the block was when it came near (the channel
+        should have taken it by then: what was followed was no block, or the block was pushed aside)."""
+        if self.aligned:
+            self.crept += self.args.creep * dt
+        if self.near_at is not None and self.crept > self.near_at + self.args.overshoot:
+            stop(self.ctx)
             return Status.FAILURE
-        drive(ctx, self.args.creep, 0.0)
         return Status.RUNNING
 
 
