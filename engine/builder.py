@@ -29,14 +29,20 @@ class BuiltTree:
 
     def tick(self, record: bool = True) -> set[int]:
         """Tick the tree once; return the ids of the nodes that were ticked (py_trees yields each),
-        or, without `record`, an empty set (nothing is kept: an untraced run needs none)."""
+        or, without `record`, an empty set (nothing is kept: an untraced run needs none). A tick that
+        visits the same nodes as the last returns the same set object; do not change it."""
         if not record:
             for _ in self.root.tick():
                 pass
             return set()
+        visited = frozenset(map(id, self.root.tick()))
+        last = getattr(self, "_last_visit", None)
+        if last is not None and last[0] == visited:  # most ticks visit the nodes the last one did
+            return last[1]
         find = self._index().get
-        ticked = {find(id(node)) for node in self.root.tick()}
+        ticked = {find(key) for key in visited}
         ticked.discard(None)  # a node py_trees made itself (none today) has no id here
+        self._last_visit = (visited, ticked)
         return ticked
 
     def _index(self) -> dict[int, int]:

@@ -107,6 +107,7 @@ class Trace:
         self.record_blackboard = blackboard
         self._last: list[str] = []
         self._last_ticked: list[int] = []
+        self._last_ticked_set: set[int] | None = None  # the set `_last_ticked` was sorted from
         self._tree_index = -1
         self.closed = False
         self._status = self.channel(TOPIC_STATUS, TickStatus)
@@ -150,6 +151,7 @@ class Trace:
         self._tree.write(t, Tree(tree=self._tree_index, mission=mission, nodes=nodes))
         self._last = []
         self._last_ticked = []
+        self._last_ticked_set = None
 
     def event(self, t: float, tick: int, event: str, **detail: Any) -> None:
         self._events.write(t, Event(tick=tick, event=event, **detail))
@@ -171,7 +173,9 @@ class Trace:
 
         `halt` marks the record made after halting the tree at the end of a tick (nothing ticked)."""
         statuses = [n.status for n in built.nodes]
-        visited = sorted(ticked or ())
+        same_visit = ticked is not None and ticked is self._last_ticked_set
+        visited = self._last_ticked if same_visit else sorted(ticked or ())
+        self._last_ticked_set = ticked
         full = not self._last or tick % self.snapshot_every == 0
         if full:
             everything = {i: _NAMES[st] for i, st in enumerate(statuses)}
