@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import time
+from itertools import compress
+from operator import attrgetter, is_not
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +37,7 @@ from .trace_read import (  # noqa: F401  (re-exported: the trace's readers impor
 )
 
 _NAMES = {status: status.name.lower() for status in Status}  # success, failure, running, invalid
+_status_of = attrgetter("status")
 _LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 
 
@@ -172,7 +175,7 @@ class Trace:
         """Record one tick: the statuses that changed and which nodes were ticked, if that changed.
 
         `halt` marks the record made after halting the tree at the end of a tick (nothing ticked)."""
-        statuses = [n.status for n in built.nodes]
+        statuses = list(map(_status_of, built.nodes))
         same_visit = ticked is not None and ticked is self._last_ticked_set
         visited = self._last_ticked if same_visit else sorted(ticked or ())
         self._last_ticked_set = ticked
@@ -183,8 +186,8 @@ class Trace:
                 t, TickStatus(tick=tick, tree=self._tree_index, full=True, status=everything, ticked=visited)
             )
         else:
-            pairs = enumerate(zip(statuses, self._last, strict=True))
-            diff = {i: _NAMES[st] for i, (st, old) in pairs if st is not old}
+            changed = compress(range(len(statuses)), map(is_not, statuses, self._last))
+            diff = {i: _NAMES[statuses[i]] for i in changed}
             if diff or visited != self._last_ticked:
                 record: dict[str, Any] = {"tick": tick, "tree": self._tree_index, "full": False, "status": diff}
                 if visited != self._last_ticked:
