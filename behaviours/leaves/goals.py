@@ -106,21 +106,27 @@ class ChooseSite(Leaf):
         towers = [(tx, ty) for tx, ty, _ in released]
         loose = [(b.x, b.y) for b in block_memory(self.ctx).blocks]  # blocks seen round the site
         half = profile.footprint_side / 2
+        stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, 0.45, towers)
+        reached = [list(p) for p in stops if in_mask(mask, space, p[0], p[1])]
+        if profile.channel is not None:  # a wall is laid under the base: the stop whose wall ends nearest
+            reached.sort(key=lambda p: self._wall_reach(p, (x, y), half))
         goal = None
-        for max_offset in (0.2, 0.45):  # farther off only when towers or walls leave no room near
-            stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, max_offset, towers)
-            reached = [list(p) for p in stops if in_mask(mask, space, p[0], p[1])]
-            clear = [p for p in reached if stop_clear_of(p, loose, half, back, self.args.drive_out)]
-            if profile.channel is not None:  # a wall is laid under the base: the stop whose wall ends nearest
-                clear, reached = (sorted(c, key=lambda p: self._wall_reach(p, (x, y), half)) for c in (clear, reached))
-            goal = next(iter(clear or reached), None)  # a block under the stop only when no stop is clear
-            if goal is not None:
-                break
+        for max_offset in (0.2, 0.3, 0.45):  # farther off for a stop clear of the loose blocks seen
+            near = [p for p in reached if self._offset(p, (x, y), back) <= max_offset + 1e-6]
+            clear = [p for p in near if stop_clear_of(p, loose, half, back, self.args.drive_out)]
+            goal = next(iter(clear), None) or goal or next(iter(near), None)  # a block by it only when none is clear
+            if clear or (goal is not None and max_offset >= 0.3 and not towers):
+                break  # past 0.3 m a tower does not count: only towers crowding the site send it farther
         if goal is None:
             goal = list(stops[0]) if stops else [x, y, approach]
         goal = [float(v) for v in goal]
         self.write("goal", goal)
         return Status.SUCCESS
+
+    @staticmethod
+    def _offset(stop: list[float], site: tuple[float, float], back: float) -> float:
+        """How far from the site the release puts the tower: the hopper, `back` behind the stop."""
+        return math.hypot(stop[0] - back * math.cos(stop[2]) - site[0], stop[1] - back * math.sin(stop[2]) - site[1])
 
     def _wall_reach(self, stop: list[float], site: tuple[float, float], half: float) -> float:
         """How far from the site the farther end of the wall a channel lays at `stop` lies: its
