@@ -184,24 +184,14 @@ def test_the_compiled_motion_check_answers_as_ompls_own_discrete_validator():
     validity callback at each of its steps) judges the same: so plans are the same."""
     ob = pytest.importorskip("ompl.base")
     og = pytest.importorskip("ompl.geometric")
-    from shelterbot.behaviours.skills.planning import _compiled_motion_validator
+    from shelterbot.behaviours.skills.planning import _compiled_motion_validator, ompl_setup
     from shelterbot.maps.cspace import CSpace
 
     arena = load_map()[0]
     grid = OccupancyGrid.from_map(arena, include_hidden=False)
     cspace = CSpace(grid, 0.3, tail=(-0.28, 0.1))
-    space = ob.SE2StateSpace()
-    bounds = ob.RealVectorBounds(2)
     rows, cols = grid.shape
-    bounds.setLow(0, grid.x0)
-    bounds.setHigh(0, grid.x0 + cols * grid.resolution)
-    bounds.setLow(1, grid.y0)
-    bounds.setHigh(1, grid.y0 + rows * grid.resolution)
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(cspace.state_checker())
-    info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(0.025 / space.getMaximumExtent())
+    space, setup, info = ompl_setup(ob, og, cspace, 0.025)
     setup.setPlanner(og.RRT(info))
     setup.setup()
     compiled = _compiled_motion_validator(ob, info, space, cspace)

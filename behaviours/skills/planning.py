@@ -92,25 +92,13 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     except ImportError:
         return PlanResult(None, config.algorithm, 0.0, "OMPL is not installed")
     _seed_ompl(ou, seed)  # leaves the log at errors: its warnings (a path "may touch" an obstacle) are checked here
-    g = cspace.grid
-    space = ob.SE2StateSpace()
-    bounds = ob.RealVectorBounds(2)
-    rows, cols = g.shape
-    bounds.setLow(0, g.x0)
-    bounds.setHigh(0, g.x0 + cols * g.resolution)
-    bounds.setLow(1, g.y0)
-    bounds.setHigh(1, g.y0 + rows * g.resolution)
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(cspace.state_checker())
+    space, setup, info = ompl_setup(ob, og, cspace, config.check_step_m)
     start_state, goal_state = space.allocState(), space.allocState()
     for state, pose in ((start_state, start), (goal_state, goal)):
         state.setX(pose[0])
         state.setY(pose[1])
         state.setYaw(math.remainder(pose[2], 2 * math.pi))  # SO(2) distances assume [-pi, pi]
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
-    info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(config.check_step_m / max(space.getMaximumExtent(), 1e-9))
     info.setMotionValidator(_compiled_motion_validator(ob, info, space, cspace))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
@@ -144,6 +132,25 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
             return PlanResult(path, config.algorithm, time.perf_counter() - t0)
         reason = "the path failed the dense check"
     return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
+
+
+def ompl_setup(ob, og, cspace: CSpace, check_step_m: float):
+    """OMPL's SE(2) space over the C-space's grid, a SimpleSetup with its validity callback, and the
+    space information checking motions every `check_step_m` metres: (space, setup, info)."""
+    g = cspace.grid
+    space = ob.SE2StateSpace()
+    bounds = ob.RealVectorBounds(2)
+    rows, cols = g.shape
+    bounds.setLow(0, g.x0)
+    bounds.setHigh(0, g.x0 + cols * g.resolution)
+    bounds.setLow(1, g.y0)
+    bounds.setHigh(1, g.y0 + rows * g.resolution)
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(cspace.state_checker())
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(check_step_m / max(space.getMaximumExtent(), 1e-9))
+    return space, setup, info
 
 
 def _compiled_motion_validator(ob, info, space, cspace: CSpace):
