@@ -34,14 +34,11 @@ class SegmentSet:
         """Distance along each ray to the nearest wall edge, at most `max_range`; inputs broadcast.
         Compiled with numba (the vectorised numpy solve below when numba is missing)."""
         kernel = _segment_cast()
-        if kernel is not None and np.ndim(x) == 0 and np.ndim(y) == 0:  # one origin (the camera's fan)
+        if np.ndim(x) == 0 and np.ndim(y) == 0:  # one origin (the camera's fan): no broadcast needed
             angle = np.asarray(angle, float)
-            out = np.empty(angle.size)
-            rays = np.ascontiguousarray(angle).ravel()
-            origin_x, origin_y = np.full(rays.size, float(x)), np.full(rays.size, float(y))
-            kernel(origin_x, origin_y, rays, self._px, self._py, self._ex, self._ey, float(max_range), out)
-            return out.reshape(angle.shape)
-        x, y, angle = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(angle, float))
+            x, y = np.full(angle.shape, float(x)), np.full(angle.shape, float(y))
+        else:
+            x, y, angle = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(angle, float))
         if kernel is not None:
             out = np.empty(x.size)
             kernel(

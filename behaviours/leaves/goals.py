@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ...maps.model import BLOCK_SIZE_M
 from ..skills.planning import (
@@ -109,7 +110,8 @@ class ChooseSite(Leaf):
         stops = deploy_stops(space, (x, y), back, self.args.drive_out, approach, 0.45, towers)
         reached = [list(p) for p in stops if in_mask(mask, space, p[0], p[1])]
         if profile.channel is not None:  # a wall is laid under the base: the stop whose wall ends nearest
-            reached.sort(key=lambda p: self._wall_reach(p, (x, y), half))
+            laid = max(need(self.ctx.devices.channel, "channel").count(), 1)
+            reached.sort(key=lambda p: _wall_reach(p, (x, y), half, laid))
         goal = None
         for max_offset in (0.2, 0.3, 0.45):  # farther off for a stop clear of the loose blocks seen
             near = [p for p in reached if self._offset(p, (x, y), back) <= max_offset + 1e-6]
@@ -127,16 +129,6 @@ class ChooseSite(Leaf):
     def _offset(stop: list[float], site: tuple[float, float], back: float) -> float:
         """How far from the site the release puts the tower: the hopper, `back` behind the stop."""
         return math.hypot(stop[0] - back * math.cos(stop[2]) - site[0], stop[1] - back * math.sin(stop[2]) - site[1])
-
-    def _wall_reach(self, stop: list[float], site: tuple[float, float], half: float) -> float:
-        """How far from the site the farther end of the wall a channel lays at `stop` lies: its
-        blocks in a row from the base's rear edge forward, one per block in the channel."""
-        channel = self.ctx.devices.channel
-        n = max(channel.count(), 1) if channel is not None else 6
-        first = -half + BLOCK_SIZE_M / 2
-        c, s = math.cos(stop[2]), math.sin(stop[2])
-        ends = (first, first + (n - 1) * BLOCK_SIZE_M)
-        return max(math.hypot(stop[0] + u * c - site[0], stop[1] + u * s - site[1]) for u in ends)
 
     def _beside(self, space: CSpace, mask, last: tuple[float, float, float], back: float) -> list[float] | None:
         """A pose from which reversing straight back `back_in` puts the hopper beside the last tower,
@@ -160,3 +152,12 @@ class ChooseSite(Leaf):
             ):
                 return [float(v) for v in start]
         return None
+
+
+def _wall_reach(stop: list[float], site: tuple[float, float], half: float, blocks: int) -> float:
+    """How far from the site the farther end of the wall a channel of `blocks` lays at `stop` lies:
+    its blocks in a row from the base's rear edge forward."""
+    first = -half + BLOCK_SIZE_M / 2
+    c, s = math.cos(stop[2]), math.sin(stop[2])
+    ends = (first, first + (blocks - 1) * BLOCK_SIZE_M)
+    return max(math.hypot(stop[0] + u * c - site[0], stop[1] + u * s - site[1]) for u in ends)
