@@ -120,10 +120,7 @@ class ApproachBlock(Leaf):
         frame = ctx.read("camera")
         if frame is None:  # a dropped frame is no news: the last command stands (counted as misses, four
             return Status.RUNNING  # in a row gave the block up: 0.8% a tick at 30% drops)
-        found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision)
-        if found:
-            found = self._loose(found, frame.spec)
-        self.write("block_visible", bool(found))
+        found = self._loose_in_view(frame)
         if not found:
             self.missed += 1
             if self.missed > 3:
@@ -143,6 +140,13 @@ class ApproachBlock(Leaf):
         forward = self.args.speed if abs(bearing) < 0.3 else 0.0
         drive(ctx, forward if not near else self.args.creep, turn)
         return Status.RUNNING
+
+    def _loose_in_view(self, frame) -> list:
+        """The loose blocks the detector finds in the frame (a tower's left out); written to block_visible."""
+        found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(self.ctx).vision)
+        found = self._loose(found, frame.spec) if found else found
+        self.write("block_visible", bool(found))
+        return found
 
     def _loose(self, found: list, spec) -> list:
         """The blocks in `found` that are not a tower's (the detector's nearest block can change
@@ -368,9 +372,7 @@ class DriveOverBlock(ApproachBlock):
         frame = ctx.read("camera")
         if frame is None:  # no news: the last command stands
             return Status.RUNNING
-        found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(ctx).vision)
-        found = self._loose(found, frame.spec) if found else found
-        self.write("block_visible", bool(found))
+        found = self._loose_in_view(frame)
         target = self._same_block([b.position_in_robot(frame.spec) for b in found]) if found else None
         if target is not None:
             self.missed = 0
