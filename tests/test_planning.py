@@ -176,3 +176,33 @@ def test_a_stop_is_clear_only_with_no_block_under_the_base_the_hopper_or_the_way
     assert not stop_clear_of(stop, [(1.5, 1.1)], half, back, out)  # on the way out
     assert stop_clear_of(stop, [(1.0, 1.3), (0.4, 1.0), (1.8, 1.0)], half, back, out)  # beside, behind, beyond
     assert not stop_clear_of((1.0, 1.0, math.pi / 2), [(1.0, 1.5)], half, back, out)  # turned: ahead is +y
+
+
+def test_a_plan_from_a_pose_pressed_against_a_tower_turns_away_from_it_not_through_it():
+    """A robot that ended up against the square its map draws round a tower it released (the start
+    collides): the plan's way out, a turn on the spot and a short drive, must not sweep the hopper
+    through the tower (the nearest free pose did, 4.6 cm deep: a traced round lost a column)."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3))
+    tx, ty, r = 1.5, 1.5, 0.09  # as DeployTower draws a released tower in the robot's map
+    square = [(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)]
+    cspace = CSpace(
+        OccupancyGrid.from_map(arena, include_hidden=False).with_polygons([square]), SIDE, tail=(-0.27, 0.057)
+    )
+    start = (tx - 0.184, ty + 0.221, -2.031)  # the tower 0.29 m away, ahead and to the left
+    outline = cspace.without_margin().outline
+
+    def gap_to_the_tower(x, y, th):  # from the bare footprint to the tower as it stands (two 5 cm columns)
+        px = x + math.cos(th) * outline[:, 0] - math.sin(th) * outline[:, 1]
+        py = y + math.sin(th) * outline[:, 0] + math.cos(th) * outline[:, 1]
+        return float(np.maximum(np.abs(px - tx), np.abs(py - ty)).min()) - 0.056
+
+    assert not cspace.valid(*start) and gap_to_the_tower(*start) > 0
+    for goal in [(0.6, 2.4, 0.0), (2.5, 2.5, 0.0), (0.5, 0.5, 0.0), (2.5, 0.5, 1.0)]:
+        result = plan(cspace, start, goal, PlannerConfig(algorithm="rrt"), seed=1)
+        assert result.ok, result.reason
+        (x0, y0, th0), (x1, y1, _) = result.path[:2]
+        course = math.atan2(y1 - y0, x1 - x0)
+        turn = math.remainder(course - th0, 2 * math.pi)
+        sweep = [(x0, y0, th0 + turn * t) for t in np.linspace(0, 1, 60)]
+        sweep += [(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t, course) for t in np.linspace(0, 1, 20)]
+        assert min(gap_to_the_tower(*pose) for pose in sweep) > 0, goal

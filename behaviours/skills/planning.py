@@ -29,6 +29,7 @@ from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C
     nearest_valid,
     reachable_cells,
 )
+from ...maps.escape import escape_pose
 
 Pose = tuple[float, float, float]
 
@@ -262,7 +263,7 @@ def _shortcut(cspace: CSpace, points: list[tuple[float, float]], start_theta: fl
 def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
     """Plan with the configured algorithm; fall back to BFS when RRT fails, times out or OMPL is missing."""
     if not cspace.valid(*start):  # inside the planner's margin (after a bump, a grasp by a wall)
-        free = nearest_valid(cspace, start)
+        free = escape_pose(cspace, start) or nearest_valid(cspace, start)
         if free is None:
             return PlanResult(None, config.algorithm, 0.0, "the start pose collides")
         result = plan(cspace, free, goal, config, seed)
