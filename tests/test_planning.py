@@ -206,3 +206,17 @@ def test_a_plan_from_a_pose_pressed_against_a_tower_turns_away_from_it_not_throu
         sweep = [(x0, y0, th0 + turn * t) for t in np.linspace(0, 1, 60)]
         sweep += [(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t, course) for t in np.linspace(0, 1, 20)]
         assert min(gap_to_the_tower(*pose) for pose in sweep) > 0, goal
+
+
+@pytest.mark.skipif(not (LEGACY / "challenge_2012.txt").exists(), reason="no legacy maps beside the repository")
+def test_a_grid_path_whose_first_shortcut_leads_nowhere_is_still_shortened():
+    """From this start by a wall the farthest visible point is one where the robot cannot turn on
+    (traced: the round drove the grid path's 151 waypoints, 2 cm apart, at a crawl, since the
+    follower slows for each). A shorter first jump leaves a path of a few straight legs."""
+    arena, _ = load_map(LEGACY / "challenge_2012.txt")
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE, tail=(-0.27, 0.057))
+    start, goal = (0.5004, 0.3347, 2.1629), (-0.0196, 3.3347, 0.0)
+    result = plan(cspace, start, goal, PlannerConfig(algorithm="bfs"))
+    assert result.ok, result.reason
+    assert cspace.path_valid(result.path)
+    assert len(result.path) <= 12

@@ -240,24 +240,35 @@ def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> 
 
 
 def _shortcut(cspace: CSpace, points: list[tuple[float, float]], start_theta: float) -> list[Pose]:
-    """Greedy line-of-sight simplification: from each kept point, jump to the farthest visible one."""
-    kept = [points[0]]
-    i = 0
-    facing = start_theta
-    while i < len(points) - 1:
-        j = len(points) - 1
-        while j > i + 1:
+    """Greedy line-of-sight simplification: from each kept point, jump to the farthest visible one
+    that the robot can turn to there. A jump that leaves no way on from where it lands (not even to
+    the next grid point) gives way to a shorter one; the first jump may go inside the margin."""
+    last = len(points) - 1
+    kept, facings, tries = [0], [start_theta], [last]  # per kept point: arrival heading, next jump to try
+    budget = 40 * len(points)  # checks before giving up on backtracking (the caller keeps the grid path)
+    while kept[-1] != last:
+        i, facing = kept[-1], facings[-1]
+        j = tries[-1]
+        while j > i:
             a, b = points[i], points[j]
             heading = math.atan2(b[1] - a[1], b[0] - a[0])
-            if cspace.turn_valid(a[0], a[1], facing, heading) and cspace.motion_valid(
-                (a[0], a[1], heading), (b[0], b[1], heading)
+            budget -= 1
+            if (j == i + 1 and i == 0) or (
+                cspace.turn_valid(a[0], a[1], facing, heading)
+                and cspace.motion_valid((a[0], a[1], heading), (b[0], b[1], heading))
             ):
                 break
             j -= 1
-        facing = math.atan2(points[j][1] - points[i][1], points[j][0] - points[i][0])
-        kept.append(points[j])
-        i = j
-    return _headings(kept, start_theta, None)
+        if j > i:
+            tries[-1] = j - 1
+            kept.append(j)
+            facings.append(math.atan2(points[j][1] - points[i][1], points[j][0] - points[i][0]))
+            tries.append(last)
+        elif len(kept) > 1 and budget > 0:  # stuck here: land the jump that led here short of it
+            kept.pop(), facings.pop(), tries.pop()
+        else:
+            return _headings([points[k] for k in kept] + points[kept[-1] + 1 :], start_theta, None)
+    return _headings([points[k] for k in kept], start_theta, None)
 
 
 def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
