@@ -273,6 +273,39 @@ def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_pa
         assert min(nearest) < 0.05  # what the map-informed follower avoids
 
 
+@pytest.mark.parametrize("tower", [(1.25, 1.2), (1.4, 1.35), (1.2, 1.3)])
+def test_the_map_informed_follower_turning_round_a_walls_end_does_not_arc_into_a_tower_there(tmp_path, tower):
+    """The follower arcs round a wall's end once its left sonars lose the wall; a tower the robot
+    built just beyond the end is in that arc, and no sonar sees it (dead-ends 9020 lost a column so).
+    The map-informed follower reads a tower on its left as a wall there, as it reads one ahead."""
+    from shelterbot.behaviours.leaves.access import robot_map
+
+    peninsula = [(1.45, 0.0), (1.55, 0.0), (1.55, 1.0), (1.45, 1.0)]  # up from the bottom wall, to y = 1
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2),
+        obstacles=[peninsula],
+        start=Pose(x=2.0, y=0.6, theta=math.pi / 2),
+    )
+    loaded = load_mission(_wall_mission(tmp_path, "map-informed", 40))
+    hal = make_sim_hal(arena, loaded.robot, 0)
+    tx, ty = tower
+    gaps = []
+
+    def tick(engine):
+        if not engine.ctx.world.released_towers:  # as DeployTower leaves it
+            engine.ctx.world.released_towers.append((tx, ty, 0.0))
+            r = TOWER_HALF_M
+            robot_map(engine.ctx).add_obstacle([(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)])
+        x, y, th = hal.world.pose
+        o = cspace(engine.ctx).without_margin().outline
+        px = x + math.cos(th) * o[:, 0] - math.sin(th) * o[:, 1]
+        py = y + math.sin(th) * o[:, 0] + math.cos(th) * o[:, 1]
+        gaps.append(float(np.maximum(np.abs(px - tx), np.abs(py - ty)).min()) - TOWER_HALF_BARE_M)
+
+    Engine(loaded, hal, None, prior_map=arena.prior(), on_tick=tick).run()
+    assert min(gaps) > 0.02  # reading only the sonars, the hopper or a corner went 1-2 cm into it
+
+
 def test_loose_blocks_round_the_goal_do_not_make_the_planner_drive_through_a_contact_on_the_way():
     """Blocks lying round the site make its approach pose collide, and planning round all remembered
     blocks then fell back to a plan through every one of them: arena 1015 bumped the same block on

@@ -46,6 +46,28 @@ def tower_in_the_way(pose, ahead_m: float, half_width_m: float, towers: list[tup
     return False
 
 
+def range_to_towers(
+    x: float, y: float, heading: float, towers: list[tuple[float, float, float]], half: float, cone: float = 0.0
+) -> float:
+    """How far from (x, y) a ray along `heading`, or along either edge of a `cone` round it, meets
+    the square (half-side `half`) of a released tower; inf when none is met."""
+    nearest = math.inf
+    for a in (heading - cone / 2, heading, heading + cone / 2) if cone else (heading,):
+        dx, dy = math.cos(a), math.sin(a)
+        for tx, ty, _ in towers:
+            near, far = 0.0, math.inf
+            for o, d, c in ((x, dx, tx), (y, dy, ty)):
+                if abs(d) < 1e-12:
+                    if abs(o - c) > half:
+                        near, far = math.inf, 0.0
+                    continue
+                t1, t2 = (c - half - o) / d, (c + half - o) / d
+                near, far = max(near, min(t1, t2)), min(far, max(t1, t2))
+            if near <= far:
+                nearest = min(nearest, near)
+    return nearest
+
+
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
     """The C-space of `grid` for this robot: its square base and the hopper behind it."""
     profile = robot_profile(ctx)

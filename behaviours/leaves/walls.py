@@ -10,7 +10,7 @@ from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.control import Pid
 from .access import robot_map, robot_profile
 from .driving import drive, stop
-from .places import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace, footprint_cspace
+from .places import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace, footprint_cspace, range_to_towers
 
 
 class WallArgs(LeafArgs):
@@ -55,7 +55,8 @@ class FollowWall(Leaf):
         known = self.map_ahead()
         if known is not None and known < ahead:  # nearer than the sonar (a lost reading stays lost)
             ahead = known
-        readings = Readings(son[self.names[0]], son[self.names[1]], ahead, self.map_left())
+        left_front, left_rear = (self.with_towers(son, name) for name in self.names)
+        readings = Readings(left_front, left_rear, ahead, self.map_left())
         forward, turn = self.follower.command(readings, now - self.last_t)
         self.last_t = now
         if abs(forward) < 0.02 and turn and self.turn_hits_a_tower(math.copysign(1.0, turn)):
@@ -72,6 +73,9 @@ class FollowWall(Leaf):
 
     def map_ahead(self) -> float | None:
         return None
+
+    def with_towers(self, sonars, name: str) -> float:
+        return sonars[name]
 
     def turn_hits_a_tower(self, sign: float) -> bool:
         return False
@@ -110,6 +114,21 @@ class FollowWallMapped(FollowWall):
         c, s = math.cos(th), math.sin(th)
         side = np.linspace(-half, half, 9)  # 5 cm apart: a tower is 10 cm wide
         return float(robot_map(self.ctx).grid.cast(x + half * c - side * s, y + half * s + side * c, th, 2.0).min())
+
+    def with_towers(self, sonars, name: str) -> float:
+        """The sonar's reading, or the range along its cone to a tower the robot built if that is
+        nearer (no sonar sees a tower; the robot's map has it): a tower on the left is a wall."""
+        reading = sonars[name]
+        pose, towers = self.read("pose"), self.ctx.world.released_towers
+        if pose is None or not towers:
+            return reading
+        profile = robot_profile(self.ctx)
+        mount = next(m for m in profile.sonars if m.name == name)
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        ox, oy = x + c * mount.x - s * mount.y, y + s * mount.x + c * mount.y
+        tower = range_to_towers(ox, oy, th + mount.theta, towers, TOWER_HALF_M, profile.sonar.beam_width)
+        return tower if tower < reading or (reading != reading and math.isfinite(tower)) else reading
 
     def turn_hits_a_tower(self, sign: float) -> bool:
         """Whether turning on the spot `sign`-wise (the next 0.6 rad) sweeps the footprint, hopper and
