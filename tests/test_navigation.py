@@ -340,3 +340,65 @@ def test_servoing_on_stops_short_of_a_tower_standing_beside_the_block():
     assert not tower_in_the_way((3.0, 0.3, 0.0), 0.6, half, tower)  # 0.56 m to the side: the base passes
     assert not tower_in_the_way((3.0, 0.68, math.pi), 0.6, half, tower)  # behind the robot
     assert not tower_in_the_way((2.0, 0.86, 0.0), 0.6, half, tower)  # too far ahead to reach
+
+
+PLAN_TO_A_GOAL = """
+mission: go round the divider
+robot: rss2015
+round: {duration_s: 90}
+blackboard:
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  goal: {type: pose}
+  path: {type: path}
+  planner: {type: str}
+  plan_failures: {type: int, default: 0}
+  strayed: {type: bool}
+  blocked: {type: bool}
+tree:
+  parallel:
+    policy: selected
+    selected: [go]
+    children:
+      - repeat: {child: {Localize: {particles: 600}}}
+      - sequence:
+          name: go
+          children:
+            - set: {goal: [3.2, 1.0, 0.0]}
+            - wait: 0.5
+            - PlanPath: {planner: rrt}
+            - FollowPath: {max_speed: 0.3}
+"""
+
+
+def test_walls_mapped_from_a_wrong_pose_that_cut_the_goal_off_are_forgotten(tmp_path):
+    """A wall the robot mapped from a wrong pose (after a kidnap, before the global check found it)
+    closed the only way to the site for the rest of a round: 'the goal is not reachable on the
+    grid' at every plan, 250 s. The prior map has a way, so the mapped walls go, and it drives there."""
+    from shelterbot.behaviours.leaves.access import robot_map
+
+    divider = [(1.95, 0.0), (2.05, 0.0), (2.05, 2.0), (1.95, 2.0)]  # the way round is at y 2-3
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=3), obstacles=[divider], start=Pose(x=0.8, y=1.0, theta=0.0)
+    )
+    mission = tmp_path / "go.yaml"
+    mission.write_text(PLAN_TO_A_GOAL)
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 0)
+
+    maps = []
+
+    def phantom(engine):  # mapped from a wrong pose: across the gap above the divider
+        if not maps:
+            maps.append(robot_map(engine.ctx))
+            maps[0].add_points(np.array([[2.0, 2.0 + 0.05 * k] for k in range(21)]), 0.04)
+            assert maps[0].segments
+
+    result = Engine(loaded, hal, None, seed=0, prior_map=arena.prior(), on_tick=phantom).run()
+    assert result.outcome == "success", result
+    x, y, _ = hal.world.pose
+    assert math.hypot(x - 3.2, y - 1.0) < 0.1
+    assert maps[0].segments == []  # and the real walls are all in the prior: nothing was mapped again

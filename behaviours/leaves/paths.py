@@ -8,11 +8,14 @@ from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.control import FollowerParams, PathFollower, Pid
 from ..skills.planning import (
     PlannerConfig,
+    in_mask,
+    nearest_valid,
     plan,
+    reachable_cells,
 )
-from .access import robot_profile
+from .access import robot_map, robot_profile
 from .driving import drive, stop
-from .places import cspace, cspace_with_blocks
+from .places import cspace, cspace_with_blocks, footprint_cspace
 
 PlanArgs = skill_args(
     "PlanArgs",
@@ -46,6 +49,8 @@ class PlanPath(Leaf):
                 result = plan(space, tuple(pose), tuple(goal), config, seed=seed)
         if result is None or not result.ok:
             result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
+        if not result.ok and self._mapped_walls_cut_it_off(pose, goal, result.reason):
+            result = plan(cspace(self.ctx), tuple(pose), tuple(goal), config, seed=seed)
         trace = self.ctx.trace
         if trace is not None:
             from ...common.trace_messages import Path as PathMessage  # only a traced round needs it
@@ -66,6 +71,23 @@ class PlanPath(Leaf):
         self.write("path", [[float(v) for v in p] for p in result.path])
         self.write("planner", result.planner)
         return Status.SUCCESS
+
+    def _mapped_walls_cut_it_off(self, pose, goal, reason: str) -> bool:
+        """When the grid search finds the goal out of reach but the prior map (with the towers) has
+        a way, the walls the robot mapped close it, and one mapped from a wrong pose is not there:
+        forget them all (the real ones are seen and mapped again). Whether it forgot any."""
+        rmap = robot_map(self.ctx)
+        if "not reachable" not in reason or not rmap.segments:
+            return False
+        prior = footprint_cspace(self.ctx, rmap.without_mapped_walls())
+        start = pose if prior.valid(*pose) else nearest_valid(prior, tuple(pose))
+        if start is None or not in_mask(reachable_cells(prior, start), prior, goal[0], goal[1]):
+            return False
+        count = rmap.forget_walls()
+        if self.ctx.trace is not None:
+            message = f"forgot {count} mapped wall(s): they cut the goal off, and the prior map has a way"
+            self.ctx.trace.log(self.ctx.clock.now(), "warning", message, self.name)
+        return True
 
 
 class TurnArgs(LeafArgs):

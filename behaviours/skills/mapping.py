@@ -113,6 +113,17 @@ class RobotMap:
         what the filter must expect."""
         return self.walls
 
+    def without_mapped_walls(self) -> OccupancyGrid:
+        """The prior map and the towers the robot put down, without the walls it mapped."""
+        return self.prior.with_polygons(self.extra) if self.extra else self.prior
+
+    def forget_walls(self) -> int:
+        """Drop every wall the robot mapped (the sensors map the real ones again); returns how many."""
+        count = len(self.segments)
+        self.segments.clear()
+        self._rebuild()
+        return count
+
     def add_obstacle(self, polygon: list[tuple[float, float]]) -> None:
         """Something the robot itself put in the world (a tower it built): plan round it from now on."""
         self.extra.append(polygon)
