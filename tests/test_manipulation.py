@@ -266,6 +266,18 @@ def test_servoing_never_takes_a_block_standing_at_the_site(tmp_path):
     assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.7, 1.5)) < 0.05
 
 
+def test_a_loose_block_half_a_metre_from_the_site_is_collected(tmp_path):
+    """A tower is 11 cm wide: a block 0.45 m from a site with nothing released at it lies loose
+    (challenge_2015.txt has two within 0.6 m of its site, which left six it could collect, one
+    against an obstacle's face: towers of five). Blocks within 0.3 m are a tower's, as before."""
+    path = tmp_path / "servo.yaml"
+    path.write_text(SERVO_PAST_A_TOWER)
+    arena = room(sites=[Site(x=2.6, y=1.5)], blocks=[Block(x=2.15, y=1.5, colour="green")])
+    result, _, world = run(load_mission(path), arena)
+    assert result.outcome == "success"
+    assert world.hopper.columns == [["green"], []]
+
+
 def test_visual_servoing_gets_the_block_with_half_the_camera_frames_dropped(tmp_path):
     """A dropped frame is no news, not the block lost from view: counted as misses, four in a row
     gave the block up (0.3^4 a tick at 30% drops, most of a long approach)."""

@@ -125,7 +125,7 @@ class ClearWayToBlock(Leaf):
 
 class RememberedArgs(StandoffArgs):
     site_radius: float = arg(
-        0.6, unit="m", description="blocks this near the site or a released tower are a tower's", gt=0
+        0.3, unit="m", description="blocks this near the site or a released tower are a tower's", gt=0
     )
     retry_after: float = arg(
         90.0, unit="s", description="a block fetched in vain is not fetched again before this", gt=0
@@ -180,7 +180,9 @@ class ChooseRememberedBlock(Leaf):
 
 
 class AwayArgs(LeafArgs):
-    radius: float = arg(0.6, unit="m", description="blocks this near the construction site belong to a tower", gt=0)
+    radius: float = arg(
+        0.3, unit="m", description="blocks this near the site or a released tower belong to a tower", gt=0
+    )
 
 
 class _BlockInViewCheck(Leaf):

@@ -65,7 +65,7 @@ class ApproachArgs(LeafArgs):
     blind_distance: float = arg(0.6, unit="m", description="creep straight on once the block is this near", gt=0)
     kp: float = arg(1.6, description="turn rate per radian of bearing", gt=0)
     tower_radius: float = arg(
-        0.6, unit="m", description="blocks this near the site or a released tower are a tower's: not servoed at", gt=0
+        0.3, unit="m", description="blocks this near the site or a released tower are a tower's: not servoed at", gt=0
     )
 
 
