@@ -152,18 +152,13 @@ tree:
     return mission
 
 
-def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_path):
-    """A tower the robot released stands just behind and left of where the follower turns at the
-    room's first corner (as in a traced round that lost a column): the turn must not sweep the
-    footprint, hopper and all, through it. No sensor sees a tower; only the robot's map has it."""
-    loaded = load_mission(_wall_mission(tmp_path, "map-informed", 40))
-    hal = make_sim_hal(WALL_ROOM, loaded.robot, 0)
-    world = hal.world
-    tx, ty = 2.33, 1.26  # 0.26 m beside the straight run, 0.14 m behind the turn
-    gaps = []
+def _released_tower(tx: float, ty: float, world, gaps: list):
+    """An on_tick that puts a released tower at (tx, ty) as DeployTower leaves it (in the robot's map
+    and its list of towers: no sensor sees one), then appends each tick's gap from the bare footprint
+    to the tower as it stands to `gaps` (negative: the base is in it)."""
 
     def tick(engine):
-        if not engine.ctx.world.released_towers:  # as DeployTower leaves it
+        if not engine.ctx.world.released_towers:
             engine.ctx.world.released_towers.append((tx, ty, 0.0))
             r = TOWER_HALF_M
             robot_map(engine.ctx).add_obstacle([(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)])
@@ -173,7 +168,18 @@ def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_
         py = y + math.sin(th) * o[:, 0] + math.cos(th) * o[:, 1]
         gaps.append(float(np.maximum(np.abs(px - tx), np.abs(py - ty)).min()) - TOWER_HALF_BARE_M)
 
-    Engine(loaded, hal, None, prior_map=WALL_ROOM.prior(), on_tick=tick).run()
+    return tick
+
+
+def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_path):
+    """A tower the robot released stands just behind and left of where the follower turns at the
+    room's first corner (as in a traced round that lost a column): the turn must not sweep the
+    footprint, hopper and all, through it. No sensor sees a tower; only the robot's map has it."""
+    loaded = load_mission(_wall_mission(tmp_path, "map-informed", 40))
+    hal = make_sim_hal(WALL_ROOM, loaded.robot, 0)
+    world = hal.world
+    gaps = []  # 0.26 m beside the straight run, 0.14 m behind the turn
+    Engine(loaded, hal, None, prior_map=WALL_ROOM.prior(), on_tick=_released_tower(2.33, 1.26, world, gaps)).run()
     assert min(gaps) > 0.0  # without the guard the hopper's corner went 4.7 cm into it
     x, y, _ = world.pose
     assert math.hypot(x - 1.5, y - 1.0) > 0.5  # and it went on round the room
@@ -248,8 +254,6 @@ def test_the_map_informed_wall_follower_keeps_off_a_tower_the_robot_built(tmp_pa
     """No sonar sees a tower, so a tower standing by a wall is in the reflexive follower's way; the
     map-informed one has it in the robot's map (DeployTower puts it there) and treats it as a wall
     ahead (a localized robot following a wall drove into its own: traced)."""
-    from shelterbot.behaviours.leaves.access import robot_map
-
     mission = _wall_mission(tmp_path, variant, 60)
     arena = WALL_ROOM
     tower = (1.5, 0.3)  # by the bottom wall, where the robot follows it at 20 cm
@@ -278,7 +282,6 @@ def test_the_map_informed_follower_turning_round_a_walls_end_does_not_arc_into_a
     """The follower arcs round a wall's end once its left sonars lose the wall; a tower the robot
     built just beyond the end is in that arc, and no sonar sees it (dead-ends 9020 lost a column so).
     The map-informed follower reads a tower on its left as a wall there, as it reads one ahead."""
-    from shelterbot.behaviours.leaves.access import robot_map
 
     peninsula = [(1.45, 0.0), (1.55, 0.0), (1.55, 1.0), (1.45, 1.0)]  # up from the bottom wall, to y = 1
     arena = ArenaMap(
@@ -288,21 +291,8 @@ def test_the_map_informed_follower_turning_round_a_walls_end_does_not_arc_into_a
     )
     loaded = load_mission(_wall_mission(tmp_path, "map-informed", 40))
     hal = make_sim_hal(arena, loaded.robot, 0)
-    tx, ty = tower
     gaps = []
-
-    def tick(engine):
-        if not engine.ctx.world.released_towers:  # as DeployTower leaves it
-            engine.ctx.world.released_towers.append((tx, ty, 0.0))
-            r = TOWER_HALF_M
-            robot_map(engine.ctx).add_obstacle([(tx - r, ty - r), (tx + r, ty - r), (tx + r, ty + r), (tx - r, ty + r)])
-        x, y, th = hal.world.pose
-        o = cspace(engine.ctx).without_margin().outline
-        px = x + math.cos(th) * o[:, 0] - math.sin(th) * o[:, 1]
-        py = y + math.sin(th) * o[:, 0] + math.cos(th) * o[:, 1]
-        gaps.append(float(np.maximum(np.abs(px - tx), np.abs(py - ty)).min()) - TOWER_HALF_BARE_M)
-
-    Engine(loaded, hal, None, prior_map=arena.prior(), on_tick=tick).run()
+    Engine(loaded, hal, None, prior_map=arena.prior(), on_tick=_released_tower(*tower, hal.world, gaps)).run()
     assert min(gaps) > 0.02  # reading only the sonars, the hopper or a corner went 1-2 cm into it
 
 
@@ -378,8 +368,6 @@ def test_walls_mapped_from_a_wrong_pose_that_cut_the_goal_off_are_forgotten(tmp_
     """A wall the robot mapped from a wrong pose (after a kidnap, before the global check found it)
     closed the only way to the site for the rest of a round: 'the goal is not reachable on the
     grid' at every plan, 250 s. The prior map has a way, so the mapped walls go, and it drives there."""
-    from shelterbot.behaviours.leaves.access import robot_map
-
     divider = [(1.95, 0.0), (2.05, 0.0), (2.05, 2.0), (1.95, 2.0)]  # the way round is at y 2-3
     arena = ArenaMap(
         bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=3), obstacles=[divider], start=Pose(x=0.8, y=1.0, theta=0.0)
