@@ -88,8 +88,8 @@ class FollowWall(Leaf):
 class FollowWallMapped(FollowWall):
     """The document's map-informed wall following: as FollowWall, with the distance error a blend of
     the left sonars' and the map's distance from the left side at the localized pose (smoother, and
-    robust to a lost sonar reading), and what the robot's map has ahead counted as a wall ahead: the
-    towers it built are there, and no sonar sees a tower. Runs until halted."""
+    robust to a lost sonar reading), what the robot's map has ahead counted as a wall ahead, and a
+    tower it built on its left as a wall there (no sonar sees a tower). Runs until halted."""
 
     kind = "FollowWallMapped"
     reads = {"pose": "pose"}
