@@ -86,7 +86,7 @@ tree:
                 - sequence:
                     name: deploy time
                     children:
-                      - condition: deploy_due and blocks_stored > 0
+                      - condition: deploy_due and blocks_stored > 0 and towers_built == 0  # a wall stands: keep it
                       - subtree: wall construction
                 - sequence:
                     name: construct
