@@ -352,6 +352,15 @@ def heading_validity(cspace: CSpace, resolution: float) -> np.ndarray:
     return cache[resolution]
 
 
+def ring_offsets(r: float) -> list[tuple[float, float]]:
+    """Offsets (dx, dy) about 2 cm apart round a circle of radius `r` (the centre alone for 0): the
+    order in which the searches for a nearby pose look."""
+    if r == 0:
+        return [(0.0, 0.0)]
+    angles = np.linspace(0, 2 * math.pi, max(8, int(2 * math.pi * r / 0.02)), endpoint=False)
+    return [(r * math.cos(a), r * math.sin(a)) for a in angles]
+
+
 def nearest_valid(cspace: CSpace, pose: Pose, radius: float = 0.15) -> Pose | None:
     """The nearest valid pose within `radius` of `pose` (any heading, the pose's own first), or None."""
     headings = [
@@ -359,15 +368,7 @@ def nearest_valid(cspace: CSpace, pose: Pose, radius: float = 0.15) -> Pose | No
         for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6, 7, -7, 8)
     ]
     for r in np.arange(0.0, radius + 1e-9, 0.02):
-        ring = (
-            [(0.0, 0.0)]
-            if r == 0
-            else [
-                (r * math.cos(a), r * math.sin(a))
-                for a in np.linspace(0, 2 * math.pi, max(8, int(2 * math.pi * r / 0.02)), endpoint=False)
-            ]
-        )
-        for dx, dy in ring:
+        for dx, dy in ring_offsets(r):
             for h in headings:
                 if cspace.valid(pose[0] + dx, pose[1] + dy, h):
                     return (pose[0] + dx, pose[1] + dy, h)

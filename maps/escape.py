@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..common.lazy_jit import lazy_njit
-from .cspace import CSpace, Pose
+from .cspace import CSpace, Pose, ring_offsets
 
 TURN_STEP_RAD = 0.05
 DRIVE_STEP_M = 0.02
@@ -44,8 +44,8 @@ def escape_pose(cspace: CSpace, start: Pose, radius: float = 0.3) -> Pose | None
     than at `start`. None when there is no such pose."""
     limit = pressed(cspace, np.array([start], np.float64))
     for r in np.arange(0.02, radius + 1e-9, 0.02):
-        for a in np.linspace(0, 2 * math.pi, max(8, int(2 * math.pi * r / 0.02)), endpoint=False):
-            x, y = start[0] + r * math.cos(a), start[1] + r * math.sin(a)
+        for dx, dy in ring_offsets(r):
+            x, y = start[0] + dx, start[1] + dy
             course = math.atan2(y - start[1], x - start[0])
             if cspace.valid(x, y, course) and pressed(cspace, escape_poses(start, x, y)) <= limit:
                 return (float(x), float(y), float(course))

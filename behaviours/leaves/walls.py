@@ -37,6 +37,7 @@ class FollowWall(Leaf):
         kp, kd = (gains.kp, gains.kd) if gains else (2.5, 0.4)
         left = sorted((m for m in profile.sonars if m.name.startswith("left")), key=lambda m: -m.x)
         self.names = (left[0].name, left[-1].name)
+        self.mounts = {m.name: m for m in left}
         spacing = abs(left[0].x - left[-1].x) or 0.2
         self.follower = WallFollower(
             WallParams(target=self.args.target, speed=self.args.speed), Pid(kp, 0.0, kd), Pid(1.5, 0.0, 0.1), spacing
@@ -122,12 +123,13 @@ class FollowWallMapped(FollowWall):
         pose, towers = self.read("pose"), self.ctx.world.released_towers
         if pose is None or not towers:
             return reading
-        profile = robot_profile(self.ctx)
-        mount = next(m for m in profile.sonars if m.name == name)
+        mount = self.mounts[name]
         x, y, th = pose
         c, s = math.cos(th), math.sin(th)
         ox, oy = x + c * mount.x - s * mount.y, y + s * mount.x + c * mount.y
-        tower = range_to_towers(ox, oy, th + mount.theta, towers, TOWER_HALF_M, profile.sonar.beam_width)
+        tower = range_to_towers(
+            ox, oy, th + mount.theta, towers, TOWER_HALF_M, robot_profile(self.ctx).sonar.beam_width
+        )
         return tower if tower < reading or (reading != reading and math.isfinite(tower)) else reading
 
     def turn_hits_a_tower(self, sign: float) -> bool:
