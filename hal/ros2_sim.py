@@ -65,6 +65,8 @@ class Ros2SimRobot:
         self._last_cmd = -math.inf
         self._odom = (0.0, 0.0, 0.0)
         self._last_ticks = None
+        self.driven_m = 0.0  # the true distance the robot's centre travelled, for the closing line
+        self._last_xy = self.world.pose[:2]
         self._publishers(qos_profile_sensor_data, QoSProfile(depth=10))
 
     def _publishers(self, sensor_qos: Any, command_qos: Any) -> None:
@@ -118,6 +120,9 @@ class Ros2SimRobot:
         msg.header.frame_id = frame
 
     def _publish_sensors(self) -> None:
+        x, y, _ = self.world.pose
+        self.driven_m += math.hypot(x - self._last_xy[0], y - self._last_xy[1])
+        self._last_xy = (x, y)
         enc = self.devices["encoders"].read()
         self._integrate(enc.left_ticks, enc.right_ticks)
         odom = self.msgs["Odometry"]()
@@ -216,4 +221,14 @@ class Ros2SimRobot:
         self.node.destroy_node()
         if self.context.ok():
             rclpy.shutdown(context=self.context)
-        self.log("ros2-sim: stopped")
+        self.log(self.summary())
+
+    def summary(self) -> str:
+        """The closing line: the world's time, the true distance driven and pose, the blocks stored."""
+        x, y, th = self.world.pose
+        hopper = self.world.hopper
+        stored = sum(len(c) for c in hopper.columns) if hopper is not None else 0
+        return (
+            f"ros2-sim: stopped at {self.world.time:.1f} s; the robot drove {self.driven_m:.2f} m, "
+            f"stands at x {x:.3f} y {y:.3f} heading {th:.3f} rad, {stored} block(s) in the hopper"
+        )

@@ -3,7 +3,9 @@ robot, `shelterbot run --hal ros2` drives it. Traffic stays on this machine (loc
 test-only domain id)."""
 
 import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -37,6 +39,7 @@ def serve(domain: int, *args: str) -> subprocess.Popen:
 
 
 def stop(proc: subprocess.Popen) -> str:
+    """SIGINT the server; its standard error (its standard output stays readable on proc.stdout)."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
@@ -44,6 +47,14 @@ def stop(proc: subprocess.Popen) -> str:
         except subprocess.TimeoutExpired:
             proc.kill()
     return proc.stderr.read()
+
+
+def served_truth(proc: subprocess.Popen) -> tuple[float, tuple[float, float]]:
+    """From a stopped server's closing line: the true distance the robot drove and where it stands."""
+    line = [ln for ln in proc.stdout.read().splitlines() if ln.startswith("ros2-sim: stopped")][-1]
+    found = re.search(r"drove ([\d.]+) m, stands at x ([-\d.]+) y ([-\d.]+)", line)
+    assert found, line
+    return float(found[1]), (float(found[2]), float(found[3]))
 
 
 def statuses_of(trace: Path, kind: str) -> set[str]:
@@ -55,8 +66,9 @@ def statuses_of(trace: Path, kind: str) -> set[str]:
     return seen
 
 
-def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_exploration_goal(tmp_path):
-    """75 s: the mission's deploy time is its round's last 60 s, and until then it collects."""
+def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_knows_where_it_is(tmp_path):
+    """75 s in real time: the robot, as the simulated world has it, drove on the mission's commands, and
+    the mission's pose estimate from the readings it got over DDS ends where the robot stands."""
     server = serve(71, "--seed", "1", "--duration", "150")
     trace = tmp_path / "ros2.mcap"
     try:
@@ -74,11 +86,12 @@ def test_the_primary_mission_drives_the_ros2_sim_robot_over_dds_and_reaches_an_e
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["outcome"] == "round_end" and summary["ticks"] >= 650
     assert summary["link"]["freshness"]["/odom"]["readings"] > 1000  # 20 a second for 75 s
-    reached = "success" in statuses_of(trace, "FollowPath")
-    collected = "success" in statuses_of(trace, "GraspBlock")
-    assert reached or collected
+    driven, stands_at = served_truth(server)
+    assert driven > 1.5  # in five runs here: 3.6-10.6 m
     data = read_trace(trace)
     assert data.complete
+    estimates = [m["values"]["pose"] for _, m in data.topic("/shelterbot/blackboard") if "pose" in m["values"]]
+    assert math.dist(estimates[-1][:2], stands_at) < 0.2  # in five runs here: 1.5-7.4 cm
     commands = [m for _, m in data.topic("/hal/drive/command") if m["command"] == "set_velocity"]
     assert any(abs(v) > 0.1 for m in commands for v in m["args"])
 
