@@ -12,7 +12,6 @@ import functools
 import os
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from ..common.lazy_jit import lazy_njit
@@ -43,6 +42,8 @@ class OccupancyGrid:
         x0, y0 = bounds.xmin - resolution, bounds.ymin - resolution
         cols = int(np.ceil(bounds.width / resolution)) + 2
         rows = int(np.ceil(bounds.height / resolution)) + 2
+        import cv2  # here, not at the top: commands that only read a mission (validate, render) skip it
+
         occ = np.zeros((rows, cols), np.uint8)
         for poly in polygons:
             pts = np.array([[(x - x0) / resolution, (y - y0) / resolution] for x, y in poly])
@@ -75,6 +76,8 @@ class OccupancyGrid:
 
     def with_polygons(self, polygons) -> OccupancyGrid:
         """A copy with more walls drawn in (the robot's own mapped segments)."""
+        import cv2
+
         occ = self.occupied.astype(np.uint8)
         r = self.resolution
         for poly in polygons:

@@ -10,7 +10,6 @@ from typing import Literal
 from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.arm import reach
-from ..skills.block_detection import detect_blocks
 from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
 from .access import robot_profile
@@ -143,6 +142,8 @@ class ApproachBlock(Leaf):
 
     def _loose_in_view(self, frame) -> list:
         """The loose blocks the detector finds in the frame (a tower's left out); written to block_visible."""
+        from ..skills.block_detection import detect_blocks  # OpenCV on first use, not on import
+
         found = detect_blocks(frame.rgb, frame.depth, frame.spec, robot_profile(self.ctx).vision)
         found = self._loose(found, frame.spec) if found else found
         self.write("block_visible", bool(found))

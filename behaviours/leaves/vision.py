@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.block_detection import detect_blocks
 from .access import block_memory, robot_profile
 
 
@@ -39,6 +38,8 @@ class DetectBlocks(Leaf):
         vision = robot_profile(self.ctx).vision
         if self.args.min_area is not None:
             vision = vision.model_copy(update={"min_area": self.args.min_area})
+        from ..skills.block_detection import detect_blocks  # OpenCV on first use, not on import
+
         found = detect_blocks(frame.rgb, frame.depth, frame.spec, vision)
         self._remember(found, frame.spec)
         self.write("blocks_in_view", len(found))

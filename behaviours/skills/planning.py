@@ -100,6 +100,8 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
         state.setY(pose[1])
         state.setYaw(math.remainder(pose[2], 2 * math.pi))  # SO(2) distances assume [-pi, pi]
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
+    if not (info.satisfiesBounds(start_state) and info.isValid(start_state)):  # OMPL would print an error
+        return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the start pose collides at OMPL's check")
     info.setMotionValidator(_compiled_motion_validator(ob, info, space, cspace))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
