@@ -36,19 +36,23 @@ def rounds_per_minute(jobs: list[Job], workers: int, reuse: bool) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="six 20 s rounds per setting")
+    parser.add_argument(
+        "--quick", action="store_true", help="six 60 s rounds per setting, the fresh-process baseline on two workers only"
+    )
     opts = parser.parse_args()
-    n, duration = (6, 20.0) if opts.quick else (12, 120.0)
+    # Rounds long enough that a worker's start-up (spawn, imports, compiled kernels from the cache:
+    # about 3 s) does not decide the figure: with six 20 s rounds it was 1.24x, with twelve 120 s 1.84x.
+    n, duration = (6, 60.0) if opts.quick else (12, 120.0)
     jobs = [Job("primary", seed=k, arena_seed=700 + k, duration=duration) for k in range(n)]
     figures: dict = {"rounds": n, "round_s": duration, "cores": os.cpu_count()}
     for label, reuse in (("reused", True), ("fresh", False)):
-        one = rounds_per_minute(jobs, 1, reuse)
         two = rounds_per_minute(jobs, 2, reuse)
-        figures[label] = {
-            "one_worker_per_min": round(one, 2),
-            "two_workers_per_min": round(two, 2),
-            "speedup": round(two / one, 3),
-        }
+        figures[label] = {"two_workers_per_min": round(two, 2)}
+        if opts.quick and not reuse:
+            print(f"{label:6s} workers: 2 -> {two:.1f} rounds/min")
+            continue
+        one = rounds_per_minute(jobs, 1, reuse)
+        figures[label].update(one_worker_per_min=round(one, 2), speedup=round(two / one, 3))
         print(
             f"{label:6s} workers: 1 -> {one:.1f} rounds/min, 2 -> {two:.1f} rounds/min ({two / one:.2f}x, target 1.8x)"
         )
