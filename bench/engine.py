@@ -191,7 +191,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer ticks and repeats (a few seconds)")
     opts = parser.parse_args()
-    ticks, repeats = (500, 3) if opts.quick else (3000, 7)
+    ticks, repeats = (500, 11) if opts.quick else (3000, 11)  # best of many: the machine is shared and noisy
     folder = Path(tempfile.mkdtemp(prefix="shelterbot-bench-"))
     path = folder / "bench.yaml"
     path.write_text(mission_yaml(BRANCHES))
