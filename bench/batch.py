@@ -37,7 +37,9 @@ def rounds_per_minute(jobs: list[Job], workers: int, reuse: bool) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument(
-        "--quick", action="store_true", help="six 60 s rounds per setting, the fresh-process baseline on two workers only"
+        "--quick",
+        action="store_true",
+        help="six 60 s rounds per setting; the fresh-process baseline on two workers only",
     )
     opts = parser.parse_args()
     # Rounds long enough that a worker's start-up (spawn, imports, compiled kernels from the cache:

@@ -106,12 +106,17 @@ def evaluate(n: int, seed: int, realism: float = 0.0):
     return tp, fp, fn, {k: float(np.median(v)) if v else math.nan for k, v in errors.items()}, c_fit
 
 
-def timing(size: tuple[int, int], frames: int) -> float:
+def timing(size: tuple[int, int], frames: int, passes: int = 5) -> tuple[float, float]:
+    """Milliseconds per frame: in a steady state (the best of `passes` passes over the same frames,
+    after a first pass), and in that first pass (with the first-use set-up at this resolution)."""
     shots = list(scenes(frames, 77, size))
-    start = time.perf_counter()
-    for frame, _ in shots:
-        detect_blocks(frame.rgb, frame.depth, frame.spec, PROFILE.vision)
-    return (time.perf_counter() - start) / len(shots) * 1e3
+    seconds = []
+    for _ in range(passes + 1):
+        start = time.perf_counter()
+        for frame, _ in shots:
+            detect_blocks(frame.rgb, frame.depth, frame.spec, PROFILE.vision)
+        seconds.append(time.perf_counter() - start)
+    return min(seconds[1:]) / len(shots) * 1e3, seconds[0] / len(shots) * 1e3
 
 
 def real_frames() -> dict | None:
@@ -138,7 +143,7 @@ def main() -> None:
     tp, fp, fn, errors, c_fit = evaluate(n, seed=3)
     precision = tp / max(tp + fp, 1)
     recall = tp / max(tp + fn, 1)
-    ms_small, ms_large = timing((160, 120), 30), timing((640, 480), 10)
+    (ms_small, _), (ms_large, ms_large_first) = timing((160, 120), 30), timing((640, 480), 20)
     figures = {
         "frames": n,
         "blocks": tp + fn,
@@ -149,6 +154,7 @@ def main() -> None:
         "c_profile": PROFILE.vision.c_rad_per_px,
         "ms_per_frame_160x120": round(ms_small, 3),
         "ms_per_frame_640x480": round(ms_large, 3),
+        "ms_per_frame_640x480_first_pass": round(ms_large_first, 3),
         "ratio_640_to_160": round(ms_large / ms_small, 2),
         "hard_camera": {
             "camera_realism": opts.realism,
