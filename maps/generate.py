@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from .cspace import CSpace, deploy_stops, in_mask, reachable_cells
+from .distance import exact_distance
 from .grid import OccupancyGrid
 from .model import COLOURS, ArenaMap, Block, Bounds, Fiducial, Pose, Site
 
@@ -81,7 +82,7 @@ def reach_report(arena: ArenaMap, footprint_side: float = 0.378, hopper_offset: 
         stops = deploy_stops(space, (site.x, site.y), hopper_offset, 0.35)
         if not any(in_mask(mask, space, x, y, grid.resolution) for x, y, _ in stops):
             problems.append(f"the construction site ({site.x:.2f}, {site.y:.2f}) cannot be reached")
-    to_reach = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * grid.resolution
+    to_reach = exact_distance((~mask).astype(np.uint8)) * grid.resolution
     for n, b in enumerate(arena.blocks):
         i, j = grid.to_cell(b.x, b.y)
         if to_reach[i, j] > PICKUP_REACH_M or grid.distance[i, j] < BLOCK_CLEARANCE_M:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..common.lazy_jit import lazy_njit
 from ..common.thread_choice import ThreadChoice
+from .distance import exact_distance
 from .model import ArenaMap
 
 DEFAULT_RESOLUTION_M = 0.02
@@ -52,7 +53,7 @@ class OccupancyGrid:
         occ[0, :] = occ[-1, :] = 1
         occ[:, 0] = occ[:, -1] = 1
         free = (occ == 0).astype(np.uint8)
-        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32) * resolution
+        dist = exact_distance(free) * resolution
         return cls(occ.astype(bool), dist, x0, y0, resolution)
 
     def __post_init__(self) -> None:
@@ -85,7 +86,7 @@ class OccupancyGrid:
             cv2.fillPoly(occ, [np.round(pts * 16).astype(np.int32)], 1, shift=4)
             cv2.polylines(occ, [np.round(pts * 16).astype(np.int32)], True, 1, lineType=cv2.LINE_4, shift=4)
         free = (occ == 0).astype(np.uint8)
-        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32) * r
+        dist = exact_distance(free) * r
         return OccupancyGrid(occ.astype(bool), dist, self.x0, self.y0, r)
 
     @property
