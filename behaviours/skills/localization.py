@@ -18,6 +18,7 @@ particle injection is an option.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Literal
 
@@ -126,12 +127,25 @@ class UpdateResult:
 CAST_MARGIN_M = 0.01  # a ray goes this much past the capped deviation, far above float32 rounding
 
 
+_LEGACY = threading.local()
+
+
+def _legacy_generator() -> np.random.RandomState:
+    """This thread's legacy generator, made once (re-seeding it costs 2 us, making one 130 us)."""
+    state = getattr(_LEGACY, "state", None)
+    if state is None:
+        state = _LEGACY.state = np.random.RandomState()
+    return state
+
+
 def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
     """Systematic resampling (the indexes filterpy's `systematic_resample` gives, found by a sorted
     search instead of its Python loop, without importing it and scipy): one offset, drawn from the
     run's generator (a fixed seed without one, a draw only for display), then N evenly spaced picks."""
     seed = int(rng.integers(0, 2**32 - 1)) if rng is not None else 12345
-    offset = np.random.RandomState(seed).random_sample()  # the draw filterpy made after np.random.seed
+    legacy = _legacy_generator()
+    legacy.seed(seed)
+    offset = legacy.random_sample()  # the draw filterpy made after np.random.seed
     n = len(weights)
     positions = (offset + np.arange(n)) / n
     index = np.searchsorted(np.cumsum(weights), positions, side="right")
