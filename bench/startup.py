@@ -2,13 +2,17 @@
 fresh process, against the bare interpreter (`python -c pass`) as the baseline, measured in the same
 run with the three interleaved (the machine is shared: each figure is the median of its runs).
 
-Targets (issue 25): `--help` at most 0.3 s, `validate` at most 0.6 s. The last line is one JSON object.
+The commands run as a user's Python runs them, writing and reusing bytecode caches: with
+PYTHONDONTWRITEBYTECODE set (as in some shells and containers) every start compiles shelterbot's
+sources again, 60-100 ms more here. Targets (issue 25): `--help` at most 0.3 s, `validate` at most
+0.6 s. The last line is one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -22,11 +26,12 @@ COMMANDS = {
     "validate": ["-m", "shelterbot.tools.cli", "validate", str(ROOT / "missions" / "primary.yaml")],
 }
 TARGETS = {"help": 0.3, "validate": 0.6}
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def wall_s(args: list[str]) -> float:
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, *args], capture_output=True)
+    done = subprocess.run([sys.executable, *args], capture_output=True, env=ENV)
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(args)} failed: {done.stderr.decode()[-500:]}")
@@ -39,11 +44,11 @@ def main() -> None:
     opts = parser.parse_args()
     runs = 7 if opts.quick else 31
     times: dict[str, list[float]] = {name: [] for name in COMMANDS}
-    wall_s(COMMANDS["validate"])  # a first run writes the bytecode caches
+    wall_s(COMMANDS["validate"])  # a first run writes the bytecode caches (validate imports what --help does)
     for _ in range(runs):
         for name, args in COMMANDS.items():
             times[name].append(wall_s(args))
-    figures: dict = {"runs": runs}
+    figures: dict = {"runs": runs, "bytecode_caches": True}
     bare = statistics.median(times["bare_interpreter"])
     figures["bare_interpreter_s"] = round(bare, 3)
     for name, target in TARGETS.items():
