@@ -174,13 +174,29 @@ def test_an_output_in_a_folder_that_refuses_files_is_refused_up_front(tmp_path):
     assert "Traceback" not in done.stderr
 
 
+SMALL_CHALLENGE_MAP = """#Comment line
+map {
+  bottom_left { 0 0 }
+  top_right { 3 3 }
+  robot_start { 0.5 0.5 }
+  robot_goal { 2.5 2.5 }
+  obstacles {
+    num_obstacles 1
+    0 {
+      num_points 3
+      0 { 1 1 }
+      1 { 2 1 }
+      2 { 2 2 }
+    }
+  }
+}
+"""
+
+
 def test_form_feed_vertical_tab_and_line_separator_end_no_line_in_a_legacy_map(tmp_path):
     from shelterbot.maps.legacy import load_challenge_map
 
-    source = Path(__file__).parent.parent.parent / "shared" / "reference" / "legacy-maps" / "challenge_2015.txt"
-    if not source.exists():
-        source = Path("/tmp/shared/reference/legacy-maps/challenge_2015.txt")
-    lines = source.read_text().split("\n")
+    lines = SMALL_CHALLENGE_MAP.split("\n")
     lines[1:1] = ["# a note \x0b with a vertical tab, \x0c a form feed and \u2028 a line separator", "", "stray"]
     path = tmp_path / "odd.txt"
     path.write_text("\n".join(lines))

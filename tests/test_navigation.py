@@ -390,3 +390,24 @@ def test_walls_mapped_from_a_wrong_pose_that_cut_the_goal_off_are_forgotten(tmp_
     x, y, _ = hal.world.pose
     assert math.hypot(x - 3.2, y - 1.0) < 0.1
     assert maps[0].segments == []  # and the real walls are all in the prior: nothing was mapped again
+
+
+def test_a_filter_made_by_the_mission_before_a_switch_goes_on_with_the_new_missions_settings(tmp_path):
+    """Regression: after a switch the fallback's Localize kept the primary's filter with the primary's
+    settings (its global check off in the sabotage test), so the fallback could not find itself."""
+    mission_file = _wall_mission(tmp_path, "map-informed", 3)
+    text = mission_file.read_text()
+    mission_file.write_text(text.replace("{particles: 500}", "{particles: 500, global_check: true}"))
+    mission = load_mission(mission_file)
+    hal = make_sim_hal(WALL_ROOM, mission.robot, 0)
+    seen = []
+
+    def tick(engine):
+        pf = engine.ctx.world.filter
+        seen.append((id(pf), pf.params.global_check))
+        if len(seen) == 5:  # as the filter of a mission before would be: other settings, same state
+            pf.params = pf.params.model_copy(update={"global_check": False})
+
+    Engine(mission, hal, None, seed=0, prior_map=WALL_ROOM, duration_s=3, on_tick=tick).run()
+    assert len({pf for pf, _ in seen}) == 1  # the same filter, its particles kept
+    assert seen[5][1] is True and all(check for _, check in seen[5:])
