@@ -127,6 +127,18 @@ class CSpace:
 
         return check
 
+    def motion_checker(self) -> Callable[[Any, Any, int], bool]:
+        """For a planner's motion validator: whether every pose OMPL's discrete validator would check
+        between two SE(2) states (`nd` its segment count) is `valid`; one compiled call a motion."""
+        g = self.grid
+        kernel = _se2_motion_valid.compile() if isinstance(_se2_motion_valid, LazyKernel) else _se2_motion_valid
+        args = (g.distance, g.occupied, g.x0, g.y0, 1.0 / g.resolution, self._ox, self._oy, self.inner, self.outer)
+
+        def check(a: Any, b: Any, nd: int) -> bool:
+            return kernel(*args, a.getX(), a.getY(), a.getYaw(), b.getX(), b.getY(), b.getYaw(), nd)
+
+        return check
+
     def rear_free(self, x: float, y: float, theta: float) -> bool:
         """Whether the back half of the footprint (the hopper with it) is clear: what backing up
         can run into, whatever the front touches (a robot that just bumped something)."""
@@ -191,6 +203,33 @@ def _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, theta):  # p
         jj = min(max(int((px - x0) * inv), 0), cols - 1)
         ii = min(max(int((py - y0) * inv), 0), rows - 1)
         if occ[ii, jj]:
+            return False
+    return True
+
+
+@lazy_njit(cache=True, nogil=True)
+def _se2_motion_valid(dist, occ, x0, y0, inv, ox, oy, inner, outer, ax, ay, ath, bx, by, bth, nd):  # pragma: no cover
+    """The poses OMPL's discrete motion validator checks from a to b (b, then fractions k/nd of the
+    way, k = 1 .. nd-1, interpolated as OMPL's SE(2) does), each by `_valid_pose`."""
+    if not _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, bx, by, bth):
+        return False
+    diff = bth - ath
+    wrap = abs(diff) > math.pi
+    if wrap:
+        diff = 2.0 * math.pi - diff if diff > 0.0 else -2.0 * math.pi - diff
+    for k in range(1, nd):
+        t = k / nd
+        if wrap:
+            th = ath - diff * t
+            if th > math.pi:
+                th -= 2.0 * math.pi
+            elif th < -math.pi:
+                th += 2.0 * math.pi
+        else:
+            th = ath + diff * t
+        x = ax + (bx - ax) * t
+        y = ay + (by - ay) * t
+        if not _valid_pose(dist, occ, x0, y0, inv, ox, oy, inner, outer, x, y, th):
             return False
     return True
 

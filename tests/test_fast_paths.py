@@ -179,35 +179,37 @@ def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_i
     assert any(together) and not all(together)
 
 
-def test_the_planners_motion_check_is_the_footprint_driven_straight_facing_the_way_it_goes():
-    """The compiled check OMPL calls for a motion answers as the footprint checked at a, at b and at
-    even steps of at most 2.5 cm between, all facing from a to b, whatever the states' headings."""
+def test_the_compiled_motion_check_answers_as_ompls_own_discrete_validator():
+    """Every motion the planner's compiled validator judges, OMPL's default validator (the
+    validity callback at each of its steps) judges the same: so plans are the same."""
+    ob = pytest.importorskip("ompl.base")
+    og = pytest.importorskip("ompl.geometric")
+    from shelterbot.behaviours.skills.planning import _compiled_motion_validator, ompl_setup
     from shelterbot.maps.cspace import CSpace
-    from shelterbot.maps.motion import drive_checker
 
     arena = load_map()[0]
     grid = OccupancyGrid.from_map(arena, include_hidden=False)
     cspace = CSpace(grid, 0.3, tail=(-0.28, 0.1))
     rows, cols = grid.shape
-    check = drive_checker(cspace, 0.025)
-
-    class State:
-        def __init__(self, x: float, y: float, yaw: float):
-            self.getX, self.getY, self.getYaw = (lambda: x), (lambda: y), (lambda: yaw)
-
+    space, setup, info = ompl_setup(ob, og, cspace, 0.025)
+    setup.setPlanner(og.RRT(info))
+    setup.setup()
+    compiled = _compiled_motion_validator(ob, info, space, cspace)
     rng = np.random.default_rng(5)
+    a, b = space.allocState(), space.allocState()
     answers = []
     for _ in range(3000):
-        ax = rng.uniform(grid.x0, grid.x0 + cols * grid.resolution)
-        ay = rng.uniform(grid.y0, grid.y0 + rows * grid.resolution)
-        bx, by = ax + rng.uniform(-0.6, 0.6), ay + rng.uniform(-0.6, 0.6)
-        course = math.atan2(by - ay, bx - ax)
-        n = max(2, math.ceil(math.hypot(bx - ax, by - ay) / 0.025) + 1)
-        steps = [k / (n - 1) for k in range(n)]
-        expected = all(cspace.valid(ax + (bx - ax) * t, ay + (by - ay) * t, course) for t in steps)
-        a, b = State(ax, ay, rng.uniform(-math.pi, math.pi)), State(bx, by, rng.uniform(-math.pi, math.pi))
-        assert check(a, b) == expected
-        answers.append(expected)
+        x = rng.uniform(grid.x0, grid.x0 + cols * grid.resolution)
+        y = rng.uniform(grid.y0, grid.y0 + rows * grid.resolution)
+        a.setX(x)
+        a.setY(y)
+        a.setYaw(rng.uniform(-math.pi, math.pi))  # across the +-pi seam too
+        b.setX(x + rng.uniform(-0.6, 0.6))
+        b.setY(y + rng.uniform(-0.6, 0.6))
+        b.setYaw(rng.uniform(-math.pi, math.pi))
+        ompl_says = info.checkMotion(a, b)  # the default validator, set up by SimpleSetup
+        assert compiled.checkMotion(a, b) == ompl_says
+        answers.append(ompl_says)
     assert 0.1 < np.mean(answers) < 0.9  # both answers are common
 
 

@@ -220,27 +220,3 @@ def test_a_grid_path_whose_first_shortcut_leads_nowhere_is_still_shortened():
     assert result.ok, result.reason
     assert cspace.path_valid(result.path)
     assert len(result.path) <= 12
-
-
-def test_rrt_drives_through_a_corridor_barely_wider_than_the_footprint():
-    """Two rooms joined by a 1 m corridor 6 cm wider than the grown square: the footprint passes only
-    facing along it (within about 9 degrees). RRT plans through it by itself, without BFS: its
-    motions are checked driven straight, as the robot drives, not turning while they translate
-    (OMPL's SE(2) interpolation, with which it failed in each of these seeds)."""
-    ompl = pytest.importorskip("ompl")
-    del ompl
-    wall = [(1.2, 0.0), (2.2, 0.0), (2.2, 0.79), (1.2, 0.79)]
-    arena = ArenaMap(
-        bounds=Bounds(xmin=0, ymin=0, xmax=3.4, ymax=2.0),
-        start=Pose(x=0.5, y=1.0, theta=0.0),
-        obstacles=[wall, [(x, 2.0 - y) for x, y in wall]],  # the corridor: y from 0.79 to 1.21
-    )
-    grid = OccupancyGrid.from_map(arena, include_hidden=False)
-    cspace = CSpace(grid, 0.3, tail=(-0.28, 0.1))
-    config = PlannerConfig(fallback_bfs=False)
-    start, goal = (0.5, 1.0, math.pi / 2), (2.9, 1.0, -math.pi / 2)
-    for seed in range(5):
-        result = plan(cspace, start, goal, config, seed=seed)
-        assert result.ok and result.planner == "rrt", (seed, result.reason)
-        assert cspace.path_valid(result.path)
-        assert result.length < 3.2  # through the corridor, not round anything

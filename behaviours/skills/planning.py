@@ -30,7 +30,6 @@ from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C
     reachable_cells,
 )
 from ...maps.escape import escape_pose
-from ...maps.motion import drive_checker
 
 Pose = tuple[float, float, float]
 
@@ -82,8 +81,8 @@ def _headings(points: list[tuple[float, float]], start_theta: float, goal_theta:
 
 
 def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
-    """RRT (or RRTConnect, RRT*) in SE(2) through OMPL's Python bindings, its motions driven straight
-    facing the way they go; the returned path, turns and all, is checked densely here as well."""
+    """RRT (or RRTConnect, RRT*) in SE(2) through OMPL's Python bindings; the returned path is
+    checked densely here as well, since OMPL checks motions only at discrete steps."""
     import time
 
     t0 = time.perf_counter()
@@ -103,7 +102,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
     if not (info.satisfiesBounds(start_state) and info.isValid(start_state)):  # OMPL would print an error
         return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the start pose collides at OMPL's check")
-    info.setMotionValidator(_compiled_motion_validator(ob, info, cspace, config.check_step_m))
+    info.setMotionValidator(_compiled_motion_validator(ob, info, space, cspace))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
     reason = "no path within the time budget"
@@ -157,14 +156,15 @@ def ompl_setup(ob, og, cspace: CSpace, check_step_m: float):
     return space, setup, info
 
 
-def _compiled_motion_validator(ob, info, cspace: CSpace, drive_step_m: float):
-    """OMPL's motion check as the robot drives (straight, facing the way it goes), one compiled call
-    a motion; the turns at the waypoints are checked on the path found."""
-    check = drive_checker(cspace, drive_step_m)
+def _compiled_motion_validator(ob, info, space, cspace: CSpace):
+    """OMPL's discrete motion check (the same poses, the same answers) in one compiled call a motion
+    instead of a Python validity callback at every step."""
+    check = cspace.motion_checker()
+    segments = space.validSegmentCount
 
     class CompiledMotionValidator(ob.MotionValidator):
         def checkMotion(self, a, b) -> bool:  # OMPL's name
-            return check(a, b)
+            return check(a, b, segments(a, b))
 
     return CompiledMotionValidator(info)
 
