@@ -160,14 +160,15 @@ def test_the_fallback_mission_follows_walls_without_errors(tmp_path):
     assert not [m for _, m in trace.topic("/log") if m["level"] >= 4]  # no leaf raised
 
 
-def sim_json(*args: str) -> dict:
-    """`shelterbot sim ... --json` in a fresh process, as a user runs it."""
+def sim_json(*args: str, trace: Path | None = None) -> dict:
+    """`shelterbot sim ... --json` in a fresh process, as a user runs it (traced to `trace` if given)."""
     import json
     import subprocess
     import sys
 
+    tracing = ["--trace", str(trace)] if trace is not None else ["--no-trace"]
     done = subprocess.run(
-        [sys.executable, "-m", "shelterbot.tools.cli", "sim", *args, "--json", "-q", "--no-trace"],
+        [sys.executable, "-m", "shelterbot.tools.cli", "sim", *args, "--json", "-q", *tracing],
         capture_output=True,
         text=True,
         timeout=600,
@@ -194,11 +195,8 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_
     the engine switches to the fallback, which starts again from a global reset with its own settings
     (its global check on), re-localizes and goes on to collect. A tower at the site follows in most
     such rounds, not all (6 of 10 switched seeds on one host): asked of the first of seeds 2, 3, 6."""
-    import json
     import shutil
     import statistics
-    import subprocess
-    import sys
 
     shutil.copytree(ROOT / "missions", tmp_path / "missions")
     primary = tmp_path / "missions" / "primary.yaml"
@@ -209,15 +207,7 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_
     built = []
     for seed in ("2", "3", "6"):
         trace = tmp_path / f"seed{seed}.mcap"
-        command = ["-m", "shelterbot.tools.cli", "sim", str(primary), "--faults", "kidnap_at_s=60", "--seed", seed]
-        done = subprocess.run(
-            [sys.executable, *command, "--json", "-q", "--trace", str(trace)],
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert done.returncode in (0, 1), done.stderr
-        summary = json.loads(done.stdout.strip().splitlines()[-1])
+        summary = sim_json(str(primary), "--faults", "kidnap_at_s=60", "--seed", seed, trace=trace)
         assert summary["final_mission"] == "fallback"
         # lost at 60 s, and 15 s of it; judged lost once the fit has degraded (75-245 s by seed and host:
         # rounds differ across CPUs, most likely in numpy's SIMD transcendental functions)

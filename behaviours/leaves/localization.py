@@ -40,14 +40,14 @@ class Localize(Leaf):
 
     def setup(self, **kwargs) -> None:
         self._pose_channel = None
-        self._skill_params = None
+        self._skill_params = self.args.skill_params()
 
     def filter(self) -> ParticleFilter:
         ctx = self.ctx
         pf = ctx.world.filter
         if pf is None:
             a = self.args
-            pf = ParticleFilter(robot_map(ctx).walls_grid(), self._params(), ctx.rng)
+            pf = ParticleFilter(robot_map(ctx).walls_grid(), self._skill_params, ctx.rng)
             start = ctx.prior_map.start
             if a.start == "known":
                 pf.reset_at((start.x, start.y, start.theta))
@@ -56,14 +56,9 @@ class Localize(Leaf):
             ctx.world.filter = pf
             ctx.world.lost_since = None
         else:  # made by another leaf (the mission before a switch): it goes on with this leaf's settings
-            pf.params = self._params()
+            pf.params = self._skill_params
         pf.grid = robot_map(ctx).walls_grid()  # the map may have grown (but not by towers: no sensor sees one)
         return pf
-
-    def _params(self) -> LocalizationParams:
-        if self._skill_params is None:
-            self._skill_params = self.args.skill_params()
-        return self._skill_params
 
     def step(self) -> Status:
         ctx = self.ctx
