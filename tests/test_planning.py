@@ -157,6 +157,23 @@ def test_an_area_the_robot_never_gets_to_is_given_up_after_three_attempts():
     assert (-2.0, 1.0) not in log.explored()
 
 
+def test_the_exploration_log_keeps_its_definition_over_thousands_of_goals():
+    """A round that chooses a goal every tick (a mission that re-chooses while it recovers) logs
+    thousands: the log still answers as its definition, a reached goal or an area missed `attempts` times."""
+    import random
+
+    rng = random.Random(7)
+    log = ExplorationLog()
+    for _ in range(2000):
+        goal = (rng.uniform(0, 40), rng.uniform(0, 20))  # sparse enough that some areas stay open
+        log.choose(goal)
+        log.settle(goal if rng.random() < 0.2 else (-1.0, -1.0))
+    missed = [g for g, hit in zip(log.goals, log.reached, strict=True) if not hit]
+    given_up = [g for g in missed if sum(math.dist(g, o) <= log.area_m for o in missed) >= log.attempts]
+    assert log.explored() == [g for g, hit in zip(log.goals, log.reached, strict=True) if hit] + given_up
+    assert 0 < len(given_up) < len(missed)
+
+
 def test_construction_site_is_the_maps_or_the_roomiest_point():
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=2), start=Pose(x=0.5, y=0.5), sites=[Site(x=3, y=1)])
     cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)

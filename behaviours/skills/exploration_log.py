@@ -16,19 +16,37 @@ class ExplorationLog:
     attempts: int = 3
     goals: list[tuple[float, float]] = field(default_factory=list)
     reached: list[bool] = field(default_factory=list)
+    # per goal: how many missed goals (itself included, while missed) lie within area_m of it
+    _missed_near: list[int] = field(default_factory=list, repr=False)
 
     def choose(self, goal: tuple[float, float]) -> None:
         """Record a new goal, not yet reached."""
-        self.goals.append((float(goal[0]), float(goal[1])))
+        new = (float(goal[0]), float(goal[1]))
+        near = 1
+        for k, other in enumerate(self.goals):
+            if math.dist(new, other) <= self.area_m:
+                if not self.reached[k]:
+                    near += 1
+                self._missed_near[k] += 1
+        self.goals.append(new)
         self.reached.append(False)
+        self._missed_near.append(near)
 
     def settle(self, here: tuple[float, float]) -> None:
         """Mark the last goal reached when the robot stands near it (call before choosing the next)."""
         if self.goals and not self.reached[-1] and math.dist(self.goals[-1], here) <= self.reach_m:
             self.reached[-1] = True
+            last = self.goals[-1]
+            for k, other in enumerate(self.goals):
+                if math.dist(last, other) <= self.area_m:
+                    self._missed_near[k] -= 1
 
     def explored(self) -> list[tuple[float, float]]:
         """The goals to keep new goals away from: the reached ones and the areas given up."""
-        missed = [g for g, done in zip(self.goals, self.reached, strict=True) if not done]
-        given_up = [g for g in missed if sum(math.dist(g, o) <= self.area_m for o in missed) >= self.attempts]
-        return [g for g, done in zip(self.goals, self.reached, strict=True) if done] + given_up
+        done = [g for g, hit in zip(self.goals, self.reached, strict=True) if hit]
+        given_up = [
+            g
+            for g, hit, near in zip(self.goals, self.reached, self._missed_near, strict=True)
+            if not hit and near >= self.attempts
+        ]
+        return done + given_up
