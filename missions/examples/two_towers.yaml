@@ -88,19 +88,17 @@ tree:
                     children:
                       - condition: towers_built < 2
                       - ChooseExplorationGoal
-                      - sequence:
-                          memory: false
-                          children:
-                            - inverter: {child: DetectCollision}
-                            - sequence:
-                                children:
-                                  - PlanPath: {planner: rrt, avoid_blocks: true}
-                                  - FollowPath: {max_speed: 0.3}
-                - sequence:
-                    name: after a bump
-                    children:
-                      - condition: collision
-                      - subtree: collision state
+                      - recovery:  # a bump is recovered from here, on the way to this goal, not by choosing another
+                          retries: 3
+                          child: {subtree: plan and follow}
+                          recover:
+                            selector:
+                              children:
+                                - sequence:  # after a bump: back up, turn, re-localize
+                                    children:
+                                      - condition: collision
+                                      - subtree: collision state
+                                - RecoverFromCollision: {back_up: 0.0}  # else turn only
                 - sequence:
                     name: nowhere to go
                     children:  # no goal or no plan from here: back off, turn, and choose again
