@@ -59,6 +59,19 @@ def test_the_closest_block_is_the_largest_and_marker_balls_are_not_blocks():
     assert [d.colour for d in found] == ["red", "blue"]
 
 
+@pytest.mark.parametrize(("distance", "bearing_deg"), [(0.7, 32), (0.9, 30)])
+def test_a_marker_ball_nearer_than_the_depth_camera_reaches_is_not_a_far_block(distance, bearing_deg):
+    # Cut by the image's side and too near for a depth reading, a marker's lower ball had been taken
+    # for a block metres away by its floor contact (1.8-2.2 m), where a block would have been measured:
+    # the primary drove to such phantoms, past the arena's wall, two times in 60 s of one round.
+    cam = 1.0 + RSS.camera.x
+    b = math.radians(bearing_deg)
+    at = (cam + distance * math.cos(b), 1.5 + distance * math.sin(b))
+    marker = Fiducial(x=at[0], y=at[1], top_colour="orange", bottom_colour="blue")
+    _, frame = frame_of(room(fiducials=[marker]))
+    assert detect_blocks(frame.rgb, frame.depth, frame.spec, RSS.vision) == []
+
+
 def test_depth_fiducials_and_wall_distances_see_the_walls():
     hal, _ = frame_of(room())
     hal.world.set_pose(2.5, 1.5, 0.0)

@@ -13,7 +13,10 @@ that a painted 5 cm cube passes and the background does not:
   a stain on a wall) is not a block;
 - balls share the block colours (the marker balls): on an RGB-D frame, a blob whose centre stands
   higher than a block can is left out; without depth its height is unknown (a near stack looks as
-  high), so a round blob is a ball, and so is a pair of round-ish blobs of two colours stacked.
+  high), so a round blob is a ball, and so is a pair of round-ish blobs of two colours stacked;
+- on an RGB-D frame, a blob with no depth reading whose floor contact lies well inside the depth
+  camera's range is not standing there (a block there would be measured): a marker ball nearer
+  than the depth camera's near limit, which the floor contact puts metres away.
 """
 
 from __future__ import annotations
@@ -389,10 +392,18 @@ def _ray_dz(camera: CameraSpec) -> np.ndarray:
     return _DZ[key]
 
 
+DEPTH_RANGE_MARGIN = (1.15, 0.9)  # well inside the depth camera's range: a reading is to be expected
+
+
+def _in_depth_range(z: float, camera: CameraSpec) -> bool:
+    """Whether a surface at optical depth `z` lies well inside the depth camera's working range."""
+    return camera.depth_min * DEPTH_RANGE_MARGIN[0] <= z <= camera.depth_max * DEPTH_RANGE_MARGIN[1]
+
+
 def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: float) -> BlockDetection | None:
     """Bearing and distances of one blob; None when it cannot be a block: narrower than a block at
-    its floor contact's distance, or, where depth measures it, flat on the floor, wider than two
-    blocks, or centred higher than a block can be."""
+    its floor contact's distance, unmeasured by depth where a block would be measured, or, where
+    depth measures it, flat on the floor, wider than two blocks, or centred higher than a block can be."""
     rays = pixel_rays(camera, np.array([blob.u]), np.array([blob.v]))
     length = float(rays.length[0])
     horizontal = float(rays.horizontal[0])
@@ -422,6 +433,9 @@ def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: floa
                 return None  # far smaller than a block standing there
             if depth is not None and blob.w > 2.6 * expected_px:
                 return None  # on the robot's own RGB-D camera: wider than two blocks standing there
+            if depth is not None and measured is None and _in_depth_range(ground / length, camera):
+                return None  # a block standing there would have a depth reading: this is nearer and higher
+
     fused = measured if measured is not None else ground if ground is not None else analytic
     if depth is not None and camera.z + fused / length * float(rays.dz[0]) > vision.max_block_height:
         return None  # centred higher than a block can be: a marker ball
