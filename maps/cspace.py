@@ -150,7 +150,7 @@ class CSpace:
     def motion_valid(self, a: Pose, b: Pose, step: float = 0.02) -> bool:
         """Every pose along the straight motion from a to b, heading interpolated, every `step` metres."""
         n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step) + 1)
-        t = np.linspace(0, 1, n)
+        t = steps_to(1.0, n)
         dth = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
         return self.all_valid(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * dth)
 
@@ -158,7 +158,7 @@ class CSpace:
         """Turning on the spot from one heading to another (the shorter way), every `step` radians."""
         d = math.atan2(math.sin(end - start), math.cos(end - start))
         n = max(2, math.ceil(abs(d) / step) + 1)
-        angles = start + np.linspace(0, d, n)
+        angles = start + steps_to(d, n)
         return self.all_valid(np.full(n, float(x)), np.full(n, float(y)), angles)
 
     def path_valid(self, path: list[Pose]) -> bool:
@@ -184,6 +184,22 @@ class CSpace:
         if "_bare" not in self.__dict__:
             self.__dict__["_bare"] = CSpace(self.grid, self.side, margin=0.0, tail=self.tail)
         return self.__dict__["_bare"]
+
+
+_COUNTS: dict[int, np.ndarray] = {}
+
+
+def steps_to(stop: float, n: int) -> np.ndarray:
+    """np.linspace(0, stop, n), the same numbers as numpy's (k * (stop / (n - 1)), the last exactly
+    stop), at a fraction of its cost: the checks along a motion ask for it thousands of times a plan."""
+    counts = _COUNTS.get(n)
+    if counts is None:
+        counts = _COUNTS[n] = np.arange(n, dtype=np.float64)
+    step = stop / (n - 1)
+    out = counts * step if step != 0 else counts / (n - 1) * stop
+    out += 0.0  # numpy adds the start: -0.0 becomes 0.0
+    out[-1] = stop
+    return out
 
 
 @lazy_njit(cache=True, nogil=True)

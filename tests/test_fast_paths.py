@@ -1,7 +1,7 @@
 """The fast paths give what the plain ones give: the fused document-model kernel to float rounding,
 bit for bit on any number of threads; the thread choice follows the faster count; vision on a large
 frame reports in its own pixels what the detector finds on the shrunk copy; the compiled footprint
-checks and the renderer's compiled box and ball passes answer as their numpy references."""
+checks, their steps and the renderer's compiled box and ball passes answer as their numpy references."""
 
 import math
 
@@ -177,6 +177,16 @@ def test_the_compiled_footprint_checks_answer_as_the_numpy_ones_near_walls_and_i
     together = [cspace.all_valid(poses[a:b, 0], poses[a:b, 1], poses[a:b, 2]) for a, b in runs]
     assert together == [bool(plain[a:b].all()) for a, b in runs]
     assert any(together) and not all(together)
+
+
+def test_the_motion_checks_steps_are_numpys_linspace_to_the_last_bit():
+    from shelterbot.maps.cspace import steps_to
+
+    rng = np.random.default_rng(3)
+    for n, stop in zip(rng.integers(2, 400, 3000), rng.uniform(-7, 7, 3000), strict=True):
+        assert steps_to(float(stop), int(n)).tobytes() == np.linspace(0, float(stop), int(n)).tobytes()
+    for stop in (0.0, -0.0, 1.0, 5e-324):
+        assert steps_to(stop, 7).tobytes() == np.linspace(0, stop, 7).tobytes()
 
 
 def test_the_compiled_motion_check_answers_as_ompls_own_discrete_validator():

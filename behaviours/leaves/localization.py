@@ -72,7 +72,9 @@ class Localize(Leaf):
         frame = ctx.read("camera") if self.args.use_fiducials and ctx.devices.camera is not None else None
         if frame is not None and frame.depth is not None:
             ctx.world.depth_frame = frame  # for the mapper, if these readings show a new wall
-        beams = observation_beams(ctx.read("sonars"), frame, profile, self.args.use_fiducials)
+        # the fiducials are worked out only for a correction (the filter skips one until the robot has moved)
+        fiducials = self.args.use_fiducials and pf.correction_due()
+        beams = observation_beams(ctx.read("sonars"), frame, profile, fiducials)
         t = ctx.clock.now()
         result = pf.update(beams, t)
         pose, cov = pf.estimate()

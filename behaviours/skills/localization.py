@@ -313,12 +313,15 @@ class ParticleFilter:
         hit = np.exp(-0.5 * (miss / p.sigma_hit) ** 2)
         return np.log((1 - p.z_rand) * hit + p.z_rand).sum(axis=1)
 
+    def correction_due(self) -> bool:
+        """Whether `update` would weigh readings now: the robot has moved enough since the last correction."""
+        return self.travel[0] >= self.params.update_min_m or self.travel[1] >= self.params.update_min_rad
+
     def update(self, beams: Beams, t: float, force: bool = False) -> UpdateResult:
         """Weigh the particles by the readings. Skipped until the robot has moved enough since the
         last correction (the same readings from the same place are not new evidence)."""
         beams = beams.valid().thinned(self.params.max_beams)
-        moved = self.travel[0] >= self.params.update_min_m or self.travel[1] >= self.params.update_min_rad
-        if len(beams) < 2 or not (moved or force):
+        if len(beams) < 2 or not (self.correction_due() or force):
             return UpdateResult(False, 0.0, False, False)
         self.travel = (0.0, 0.0)
         log_l = self.log_likelihood(self.particles, beams)
