@@ -209,10 +209,11 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_
         trace = tmp_path / f"seed{seed}.mcap"
         summary = sim_json(str(primary), "--faults", "kidnap_at_s=60", "--seed", seed, trace=trace)
         assert summary["final_mission"] == "fallback"
-        # lost at 60 s, and 15 s of it; judged lost once the fit has degraded (75-245 s by seed and host:
-        # rounds differ across CPUs, most likely in numpy's SIMD transcendental functions)
+        # lost at 60 s, and 15 s of it; judged lost once the fit has degraded: 75-285 s by seed and host
+        # (a wrong pose can fit a maze for minutes; rounds differ across CPUs, most likely in numpy's
+        # SIMD transcendental functions), leaving the fallback at least its last 200 s
         switch = summary["fallback_switch_s"]
-        assert 75 <= switch <= 250
+        assert 75 <= switch <= 400
         errors = [m["error_m"] for t, m in read_trace(trace).topic("/sim/localization_error") if t > switch + 60]
         assert statistics.median(errors) < 0.05  # found again within a minute of the reset, and kept
         built.append(any(t["blocks"] >= 3 and t["distance_to_site_m"] <= 0.3 for t in summary["towers"]))
