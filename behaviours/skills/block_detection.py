@@ -435,7 +435,6 @@ def _measure(blob: _Blob, depth, camera: CameraSpec, vision: VisionSpec, c: floa
                 return None  # on the robot's own RGB-D camera: wider than two blocks standing there
             if depth is not None and measured is None and _in_depth_range(ground / length, camera):
                 return None  # a block standing there would have a depth reading: this is nearer and higher
-
     fused = measured if measured is not None else ground if ground is not None else analytic
     if depth is not None and camera.z + fused / length * float(rays.dz[0]) > vision.max_block_height:
         return None  # centred higher than a block can be: a marker ball

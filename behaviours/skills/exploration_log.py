@@ -16,30 +16,30 @@ class ExplorationLog:
     attempts: int = 3
     goals: list[tuple[float, float]] = field(default_factory=list)
     reached: list[bool] = field(default_factory=list)
-    # per goal: how many missed goals (itself included, while missed) lie within area_m of it
-    _missed_near: list[int] = field(default_factory=list, repr=False)
+    # per goal: how many missed goals lie within area_m of it (itself included while missed; read for
+    # the missed goals only)
+    _missed_near: list[int] = field(default_factory=list, init=False, repr=False)
+
+    def _in_area(self, goal: tuple[float, float]) -> list[int]:
+        """The indices of the goals within area_m of `goal`."""
+        return [k for k, other in enumerate(self.goals) if math.dist(goal, other) <= self.area_m]
 
     def choose(self, goal: tuple[float, float]) -> None:
         """Record a new goal, not yet reached."""
         new = (float(goal[0]), float(goal[1]))
-        near = 1
-        for k, other in enumerate(self.goals):
-            if math.dist(new, other) <= self.area_m:
-                if not self.reached[k]:
-                    near += 1
-                self._missed_near[k] += 1
+        near = self._in_area(new)
+        for k in near:
+            self._missed_near[k] += 1
         self.goals.append(new)
         self.reached.append(False)
-        self._missed_near.append(near)
+        self._missed_near.append(1 + sum(not self.reached[k] for k in near))
 
     def settle(self, here: tuple[float, float]) -> None:
         """Mark the last goal reached when the robot stands near it (call before choosing the next)."""
         if self.goals and not self.reached[-1] and math.dist(self.goals[-1], here) <= self.reach_m:
             self.reached[-1] = True
-            last = self.goals[-1]
-            for k, other in enumerate(self.goals):
-                if math.dist(last, other) <= self.area_m:
-                    self._missed_near[k] -= 1
+            for k in self._in_area(self.goals[-1]):
+                self._missed_near[k] -= 1
 
     def explored(self) -> list[tuple[float, float]]:
         """The goals to keep new goals away from: the reached ones and the areas given up."""
