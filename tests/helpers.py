@@ -31,6 +31,7 @@ def run_text(folder: Path, text: str, trace: bool = True, overrides=None, **engi
 def spawn_until_printed(args: list[str], pattern: str, timeout_s: float = 60):
     """Start `shelterbot ARGS...` and wait for a line matching `pattern` (an address it prints):
     returns (process, the match); fails the test when it never comes."""
+    import os
     import re
     import subprocess
     import sys
@@ -43,6 +44,7 @@ def spawn_until_printed(args: list[str], pattern: str, timeout_s: float = 60):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},  # SIGABRT prints every thread's stack
     )
     deadline = time.monotonic() + timeout_s
     line = ""

@@ -217,11 +217,13 @@ def test_a_start_outside_the_world_is_refused(tmp_path):
 
 
 def test_a_challenge_map_with_a_stray_closing_brace_is_read_with_a_note(tmp_path):
-    path = tmp_path / "final.txt"
+    folder = tmp_path / ("a folder with a long name, " * 3)  # the note's location is longer than 80 columns
+    folder.mkdir()
+    path = folder / "final.txt"
     path.write_text(CHALLENGE_WITH_STRAY_BRACE)
     shown = cli("map", "show", str(path), "-o", str(tmp_path / "final.png"))
     assert shown.returncode == 0, shown.stderr
-    assert f"{path}:10:1: a stray '}}' after the end of the map was ignored" in " ".join(shown.stderr.split())
+    assert f"{path}:10:1: a stray '}}' after the end of the map was ignored" in shown.stderr  # on one line
     path.write_text(CHALLENGE_WITH_STRAY_BRACE.replace("}\n}\n", "}\nobstacles\n", 1))
     assert cli("map", "show", str(path)).returncode == 2  # anything else after the map is still an error
 

@@ -2,6 +2,7 @@
 and says so when the run ends or its connection drops."""
 
 import signal
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -33,6 +34,16 @@ def _live_state(page, state: str, timeout_s: float = 60) -> str:
     return page.evaluate("document.getElementById('complete').textContent")
 
 
+def _stopped_or_stacks(proc, timeout_s: float = 20) -> None:
+    """Wait for a process sent SIGINT to end; if it hangs, fail with its threads' stacks (SIGABRT)."""
+    try:
+        proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        out, _ = proc.communicate(timeout=10)
+        pytest.fail(f"still running {timeout_s:.0f} s after SIGINT; its threads:\n{out[-6000:]}")
+
+
 @pytest.mark.parametrize("ending", ["stopped", "killed"])
 def test_the_live_page_follows_the_round_and_says_how_it_ended(ending):
     sim, ws = spawn_until_printed(["sim", "--no-trace", "-q", "--seed", "3", "--live", "0"], r"ws://127\.0\.0\.1:\d+")
@@ -62,6 +73,6 @@ def test_the_live_page_follows_the_round_and_says_how_it_ended(ending):
     finally:
         sim.kill()
         view.send_signal(signal.SIGINT)
-        view.communicate(timeout=20)
+        _stopped_or_stacks(view)
         sim.communicate(timeout=20)
     assert view.returncode == 0

@@ -67,7 +67,7 @@ def make_backend(
 out = Console()
 
 
-err = Console(stderr=True)
+err = Console(stderr=True, soft_wrap=True)  # a file name in a message is never cut in two
 
 
 class Format(StrEnum):

@@ -18,7 +18,7 @@ from .cli_support import ForceOption, fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
 out = Console(width=None if sys.stdout.isatty() else 240)  # piped output is not cut at 80 columns
-err = Console(stderr=True)
+err = Console(stderr=True, soft_wrap=True)  # a file name in a message is never cut in two
 
 TraceFile = Annotated[Path, typer.Argument(help="trace file (.mcap)")]
 _STYLE = {"success": "green", "failure": "red", "running": "yellow", "not ticked": "dim", "invalid": "dim"}
