@@ -1,5 +1,6 @@
 """Shared test set-up: the toy leaves are registered for every test; a camera video for boards without one."""
 
+import signal
 import sys
 from pathlib import Path
 
@@ -10,6 +11,12 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import toy_leaves  # noqa: F401  (registers the toy leaves)
+
+# A shell starts a background job (`pytest &`) with SIGINT ignored, and every program a test starts
+# would inherit that and never stop on the SIGINT the test sends: Python's own handler instead
+# (a handled signal is back to its default in a child).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
