@@ -106,6 +106,17 @@ def test_rrt_falls_back_to_bfs():
     assert "rrt" in result.reason
 
 
+@pytest.mark.parametrize("heading", [math.pi, -math.pi, 3 * math.pi])
+def test_rrt_plans_from_a_pose_facing_exactly_west(heading):
+    """math.remainder(pi, 2 pi) is pi, outside OMPL's [-pi, pi): RRT refused such a start ("the
+    start pose collides at OMPL's check"), and a pose chosen at one of 16 headings is often one."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), obstacles=[])
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    config = PlannerConfig(algorithm="rrt", fallback_bfs=False)
+    result = plan(cspace, (1.5, 1.5, heading), (0.6, 2.4, heading), config, seed=1)
+    assert result.ok and result.planner == "rrt", result.reason
+
+
 def test_planning_refuses_goals_inside_walls():
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), obstacles=[[(1, 1), (2, 1), (2, 2), (1, 2)]])
     cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)

@@ -98,7 +98,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     for state, pose in ((start_state, start), (goal_state, goal)):
         state.setX(pose[0])
         state.setY(pose[1])
-        state.setYaw(math.remainder(pose[2], 2 * math.pi))  # SO(2) distances assume [-pi, pi]
+        state.setYaw(ompl_yaw(pose[2]))
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
     if not (info.satisfiesBounds(start_state) and info.isValid(start_state)):  # OMPL would print an error
         return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the start pose collides at OMPL's check")
@@ -135,6 +135,12 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
             return PlanResult(path, config.algorithm, time.perf_counter() - t0)
         reason = "the path failed the dense check"
     return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
+
+
+def ompl_yaw(theta: float) -> float:
+    """The heading in OMPL's SO(2) bounds, [-pi, pi): pi itself is out of them."""
+    yaw = math.remainder(theta, 2 * math.pi)
+    return -math.pi if yaw >= math.pi else yaw
 
 
 def ompl_setup(ob, og, cspace: CSpace, check_step_m: float):
