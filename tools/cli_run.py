@@ -309,7 +309,7 @@ def execute(o: RunOptions) -> None:
 def _say_fault(reason: str, trace_path: Path | None) -> None:
     """The one line a fault ends a run with, on stderr."""
     where = f"; the trace {trace_path} records it" if trace_path else ""
-    err.print(f"fault: {reason}. Every actuator was sent STOP{where}.", highlight=False, soft_wrap=True)
+    err.print(f"fault: {reason}. Every actuator was sent STOP{where}.", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

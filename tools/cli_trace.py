@@ -14,11 +14,10 @@ from rich.table import Table
 from rich.tree import Tree
 
 from ..common.errors import UserError
-from .cli_support import ForceOption, fail
+from .cli_support import ForceOption, err, fail
 
 trace_app = typer.Typer(help="Read run traces (MCAP).", no_args_is_help=True)
 out = Console(width=None if sys.stdout.isatty() else 240)  # piped output is not cut at 80 columns
-err = Console(stderr=True, soft_wrap=True)  # a file name in a message is never cut in two
 
 TraceFile = Annotated[Path, typer.Argument(help="trace file (.mcap)")]
 _STYLE = {"success": "green", "failure": "red", "running": "yellow", "not ticked": "dim", "invalid": "dim"}
@@ -234,7 +233,7 @@ def _open_in_browser(url: str) -> None:
     except webbrowser.Error:
         opened = False
     if not opened:
-        err.print(f"no web browser found on this machine: open {url} in one", highlight=False, soft_wrap=True)
+        err.print(f"no web browser found on this machine: open {url} in one", highlight=False)
 
 
 def _view_live(url: str, port: int, open_page: bool) -> None:
