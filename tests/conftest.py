@@ -18,6 +18,16 @@ import toy_leaves  # noqa: F401  (registers the toy leaves)
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
+# Tests that pace a robot over a pty, DDS or a websocket against the wall clock run one at a time on
+# one worker (pytest-xdist's loadgroup): two of them side by side on two cores missed their deadlines.
+REAL_TIME = {"test_board.py", "test_fail_safe.py", "test_ros2.py", "test_live.py", "test_live_viewer.py"}
+
+
+def pytest_collection_modifyitems(items) -> None:
+    for item in items:
+        if item.path.name in REAL_TIME:
+            item.add_marker(pytest.mark.xdist_group("real-time"))
+
 
 @pytest.fixture(scope="session")
 def camera_video(tmp_path_factory) -> Path:
