@@ -5,8 +5,9 @@ Skills depend on these protocols only; the sim, serial and replay backends imple
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -62,6 +63,32 @@ class CameraFrame:
     @property
     def cx(self) -> float:
         return self.spec.width / 2
+
+    @property
+    def has_depth(self) -> bool:
+        """Whether the frame carries a depth image (asked without drawing a frame drawn on use)."""
+        return self.depth is not None
+
+
+class DrawnOnUse(CameraFrame):
+    """A CameraFrame whose images are drawn by `draw()` -> (rgb, depth) the first time either is
+    read; `draw` must give the same images whenever it is called (a simulated camera's scene)."""
+
+    def __init__(self, t: float, seq: int, spec: CameraSpec, draw: Callable[[], tuple], has_depth: bool):
+        for name, value in (("t", t), ("seq", seq), ("spec", spec), ("_draw", draw), ("_has_depth", has_depth)):
+            object.__setattr__(self, name, value)
+
+    @property
+    def has_depth(self) -> bool:
+        return self._has_depth
+
+    def __getattr__(self, name: str) -> Any:  # only for what is not set yet: the images
+        if name not in ("rgb", "depth"):
+            raise AttributeError(name)
+        rgb, depth = self._draw()
+        object.__setattr__(self, "rgb", rgb)
+        object.__setattr__(self, "depth", depth if self._has_depth else None)
+        return getattr(self, name)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from ..sim.world import SimWorld
 from .base import Hal
 from .clock import SimClock
 from .freshness import guard_reads
-from .interfaces import ArmState, BumperReading, CameraFrame, EncoderReading, HopperState, SonarReading
+from .interfaces import ArmState, BumperReading, CameraFrame, DrawnOnUse, EncoderReading, HopperState, SonarReading
 from .profiles import RobotProfile
 
 
@@ -60,7 +60,8 @@ class SimBumpers:
 
 
 class SimCamera:
-    """Renders on read; a dropped frame (fault injection) reads as None."""
+    """Takes the scene on read and draws its pixels when they are first used (a frame nobody looks
+    at costs no render); a dropped frame (fault injection) reads as None."""
 
     def __init__(self, world: SimWorld, width: int | None = None, height: int | None = None):
         spec = world.profile.camera
@@ -75,9 +76,9 @@ class SimCamera:
         self.seq += 1
         if self.world.rng.random() < self.world.faults.camera_drop:
             return None
-        rgb, depth = self.renderer.render()
-        return CameraFrame(
-            self.world.time, self.seq, rgb, depth if self.world.profile.has("depth") else None, self.spec
+        scene, renderer = self.renderer.scene(), self.renderer
+        return DrawnOnUse(
+            self.world.time, self.seq, self.spec, lambda: renderer.draw(scene), self.world.profile.has("depth")
         )
 
 

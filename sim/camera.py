@@ -10,6 +10,7 @@ varies frame to frame, pixels get noise, and depth is valid only in the depth ca
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,6 +35,21 @@ BACKGROUND_RGB = np.array((45, 45, 50), np.float32)
 _PALETTE = np.stack([BACKGROUND_RGB, FLOOR_RGB, WALL_RGB]).astype(np.float32)
 FIDUCIAL_BOTTOM_Z = 0.24  # centre height of the lower ball
 MAX_OBJECT_RANGE = 5.0
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One frame's camera pose, objects (as `CameraRenderer._objects` gives them), light
+    (gains, gradient u and v, vignetting, motion blur; None on the plain camera), gain and noise offset."""
+
+    cx: float
+    cy: float
+    cz: float
+    th: float
+    objects: list[tuple]
+    light: tuple | None
+    gain: np.float32
+    offset: int
 
 
 class CameraRenderer:
@@ -73,9 +89,27 @@ class CameraRenderer:
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 H x W x 3, depth float32 H x W with NaN where invalid)."""
+        return self.draw(self.scene())
+
+    def scene(self) -> Scene:
+        """What a frame taken now shows: the camera's pose, the objects where they stand, and this
+        frame's random draws (made now, in the order `render` always made them)."""
+        w = self.world
+        cx, cy, cz, th = self.camera_origin()
+        objects = list(self._objects())
+        light = None
+        if self.realism > 0:
+            blur = self.realism * abs(float(w.body.angular_velocity)) * EXPOSURE_S * self.spec.fx
+            light = (*frame_light(self._realism_rng, self.clutter, self.realism), blur)
+        gain = np.float32(1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting))
+        offset = int(w.rng.integers(0, 3 * self.dx.size))
+        return Scene(cx, cy, cz, th, objects, light, gain, offset)
+
+    def draw(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        """The frame of a `scene` (rgb, depth): a function of the scene alone, whenever it is called."""
         w = self.world
         spec = self.spec
-        cx, cy, cz, th = self.camera_origin()
+        cx, cy, cz, th = scene.cx, scene.cy, scene.cz, scene.th
         fan_angles = self.fan + np.float32(th)
         fan_d = w.segments.cast(cx, cy, fan_angles, 8.0)
         fan_shade = self._wall_shade(cx, cy, fan_angles, fan_d)
@@ -98,28 +132,25 @@ class CameraRenderer:
         c, s = np.float32(math.cos(th)), np.float32(math.sin(th))
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
-        if self.realism > 0:
+        if scene.light is not None:
             k = self.clutter
             height = np.float32(w.arena.wall_height)
             texture_pass(
                 rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, self._stripe
             )
-        self._draw_objects(rgb, depth, cx, cy, cz, th, wx, wy)
-        if self.realism > 0:
-            gains, gu, gv, vignette = frame_light(self._realism_rng, self.clutter, self.realism)
-            blur = self.realism * abs(float(w.body.angular_velocity)) * EXPOSURE_S * spec.fx
+        self._draw_objects(rgb, depth, scene.objects, cx, cy, cz, th, wx, wy)
+        if scene.light is not None:
+            gains, gu, gv, vignette, blur = scene.light
             light_pass(rgb, gains, np.float32(gu), np.float32(gv), np.float32(vignette), np.float32(blur))
-        gain = np.float32(1.0 + w.rng.uniform(-w.faults.lighting, w.faults.lighting))
-        offset = int(w.rng.integers(0, 3 * depth.size))
         image = np.empty(rgb.shape, np.uint8)
         out_depth = np.empty(depth.shape, np.float32)
         finish_pass(
             rgb,
             depth,
-            gain,
+            scene.gain,
             self._rgb_noise,
             self._depth_noise,
-            offset,
+            scene.offset,
             np.float32(spec.depth_noise),
             np.float32(spec.depth_min),
             np.float32(spec.depth_max),
@@ -163,10 +194,10 @@ class CameraRenderer:
             yield f.x, f.y, 0.0, f.bottom_radius, z0 - f.bottom_radius, z0 + f.bottom_radius, "ball", f.bottom_colour
             yield f.x, f.y, 0.0, f.top_radius, z1 - f.top_radius, z1 + f.top_radius, "ball", f.top_colour
 
-    def _draw_objects(self, rgb, depth, cx, cy, cz, th, wx, wy) -> None:
+    def _draw_objects(self, rgb, depth, everything, cx, cy, cz, th, wx, wy) -> None:
         half_fov = self.spec.hfov / 2 + 0.35
         objects = []
-        for obj in self._objects():  # a cheap cut first: in range, and roughly within the field of view
+        for obj in everything:  # a cheap cut first: in range, and roughly within the field of view
             dx, dy = obj[0] - cx, obj[1] - cy
             bearing = math.atan2(dy, dx) - th
             if (

@@ -125,6 +125,29 @@ def test_camera_resolution_depth_range_and_frame_drops():
     assert hal.devices["camera"].read() is None
 
 
+def test_a_camera_frame_shows_the_scene_of_its_read_time_whenever_its_pixels_are_used():
+    """Frames are drawn on first use: a frame looked at late, or never, changes no pixel of any frame."""
+    arena = open_arena(blocks=[Block(x=1.6, y=1.5, colour="red"), Block(x=1.9, y=1.3, colour="green")])
+    faults = Faults(camera_realism=1.0, lighting=0.2)
+    at_once, _ = sim(arena, seed=4, faults=faults)
+    late, _ = sim(arena, seed=4, faults=faults)
+    seen = []
+    for hal, look_now in ((at_once, True), (late, False)):
+        first = hal.devices["camera"].read()
+        pixels = (first.rgb.copy(), first.depth.copy()) if look_now else None
+        hal.devices["drive"].set_velocity(0.2, 0.35)  # the robot turns away, the blocks fall out of view
+        wait(hal, 1.5)
+        skipped = hal.devices["camera"].read()  # never looked at in the late run
+        if look_now:
+            skipped.rgb  # noqa: B018 - drawn in this run only
+        third = hal.devices["camera"].read()
+        seen.append(((first.rgb, first.depth) if pixels is None else pixels, (third.rgb, third.depth)))
+    (now_first, now_third), (late_first, late_third) = seen
+    for a, b in ((now_first, late_first), (now_third, late_third)):
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1], equal_nan=True)
+    assert not np.array_equal(now_first[0], now_third[0])  # the view did change in between
+
+
 def put_tip(hal, x, z, gripper_us, settle=1.5):
     pulses = reach(RSS.arm, x, z)
     assert pulses is not None

@@ -70,7 +70,7 @@ class Localize(Leaf):
         if last is not None:
             pf.predict(*wheel_travel(last, enc, profile), profile.drive.wheel_base)
         frame = ctx.read("camera") if self.args.use_fiducials and ctx.devices.camera is not None else None
-        if frame is not None and frame.depth is not None:
+        if frame is not None and frame.has_depth:
             ctx.world.depth_frame = frame  # for the mapper, if these readings show a new wall
         # the fiducials are worked out only for a correction (the filter skips one until the robot has moved)
         fiducials = self.args.use_fiducials and pf.correction_due()
