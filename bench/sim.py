@@ -35,7 +35,7 @@ def tour(seconds: float, sensors: bool, seed: int = 0) -> float:
     for tick in range(int(seconds * 10)):
         if sensors:
             ranges = sonars.read().ranges
-            camera.read()
+            camera.read().rgb  # noqa: B018 - a sim frame is drawn when used: use it, as a robot does
             front = np.nanmin([ranges[2], ranges[3], 9.0])
         else:  # physics alone: steer on the true clearance ahead instead of sensor readings
             x, y, th = world.pose

@@ -66,6 +66,7 @@ def scenes(n: int, seed: int, size: tuple[int, int] | None = None, realism: floa
                 world.add_block(bx, by, str(colour), 1, float(rng.uniform(0, math.pi)))
                 truth.append((str(colour), d, a))
             frame = hal.devices["camera"].read()
+            frame.rgb  # noqa: B018 - drawn here, not inside a timed detection
             yield frame, truth
             made += 1
             if made >= n:
