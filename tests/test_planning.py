@@ -248,3 +248,59 @@ def test_a_grid_path_whose_first_shortcut_leads_nowhere_is_still_shortened():
     assert result.ok, result.reason
     assert cspace.path_valid(result.path)
     assert len(result.path) <= 12
+
+
+def split_arena(door: float) -> ArenaMap:
+    """A 3 x 3 m arena cut in two by a wall at x = 1.5, with a door `door` metres wide at y = 1.5 (0: none)."""
+    low, high = 1.5 - door / 2, 1.5 + door / 2
+    walls = [
+        [(1.45, 0.0), (1.55, 0.0), (1.55, low), (1.45, low)],
+        [(1.45, high), (1.55, high), (1.55, 3.0), (1.45, 3.0)],
+    ]
+    if door == 0:
+        walls = [[(1.45, 0.0), (1.55, 0.0), (1.55, 3.0), (1.45, 3.0)]]
+    return ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), obstacles=walls)
+
+
+def test_rrt_refuses_a_goal_walled_off_from_the_start_without_spending_its_budget(monkeypatch):
+    """A plan no chain of free cells can make is refused at once; RRT given the plan anyway spends
+    its whole budget and fails as well (its failed plans were most of a round's planning time)."""
+    from shelterbot.behaviours.skills import planning
+
+    cspace = CSpace(OccupancyGrid.from_map(split_arena(door=0.0), include_hidden=False), SIDE)
+    config = PlannerConfig(algorithm="rrt", fallback_bfs=False, iterations=3000)
+    refused = planning.plan_rrt(cspace, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=1)
+    assert not refused.ok and refused.reason == "no free cells join the start to the goal"
+    monkeypatch.setattr(planning, "may_join", lambda *a, **k: True)
+    tried = planning.plan_rrt(cspace, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=1)
+    assert not tried.ok and tried.reason == "no path within the time budget"
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_free_cell_check_never_refuses_a_plan_rrt_can_make(monkeypatch, seed):
+    """Through a door a few cm wider than the footprint, and between random poses of the bundled
+    arena: wherever RRT finds a path, the check lets it plan."""
+    from shelterbot.behaviours.skills import planning
+    from shelterbot.maps.joined import may_join
+
+    monkeypatch.setattr(planning, "may_join", lambda *a, **k: True)
+    config = PlannerConfig(algorithm="rrt", fallback_bfs=False)
+    door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
+    through = planning.plan_rrt(door, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=seed)
+    assert through.ok and may_join(door, (0.6, 1.5), (2.4, 1.5), config.goal_tolerance_m, config.check_step_m)
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    free, x0, y0 = free_cells(cspace, 0.02)
+    cells = np.argwhere(free)
+    rng = np.random.default_rng(seed)
+    made = 0
+    for _ in range(12):
+        (i, j), (k, m) = cells[rng.integers(0, len(cells), 2)]
+        start, goal = (
+            (x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0),
+            (x0 + (m + 0.5) * 0.02, y0 + (k + 0.5) * 0.02, 0.0),
+        )
+        if planning.plan_rrt(cspace, start, goal, config, seed=seed).ok:
+            made += 1
+            assert may_join(cspace, start[:2], goal[:2], config.goal_tolerance_m, config.check_step_m)
+    assert made >= 6

@@ -30,6 +30,7 @@ from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C
     reachable_cells,
 )
 from ...maps.escape import escape_pose
+from ...maps.joined import may_join
 
 Pose = tuple[float, float, float]
 
@@ -102,6 +103,8 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     setup.setStartAndGoalStates(start_state, goal_state, config.goal_tolerance_m)
     if not (info.satisfiesBounds(start_state) and info.isValid(start_state)):  # OMPL would print an error
         return PlanResult(None, config.algorithm, time.perf_counter() - t0, "the start pose collides at OMPL's check")
+    if not may_join(cspace, start[:2], goal[:2], config.goal_tolerance_m, config.check_step_m):
+        return PlanResult(None, config.algorithm, time.perf_counter() - t0, "no free cells join the start to the goal")
     info.setMotionValidator(_compiled_motion_validator(ob, info, space, cspace))
     planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "rrtstar": og.RRTstar}[config.algorithm](info)
     setup.setPlanner(planner)
