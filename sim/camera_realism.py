@@ -77,6 +77,12 @@ def texture_pass(
 ):  # pragma: no cover - compiled
     """Texture and clutter on the floor and the walls, where `depth` says the ray met them."""
     rows, cols = depth.shape
+    reach = np.empty((tapes.shape[0], 4))  # each tape's box, grown by its half-width and 1 mm: outside it, no paint
+    for k in range(tapes.shape[0]):
+        t = tapes[k]
+        grow = t[4] + 1e-3
+        reach[k, 0], reach[k, 1] = min(t[0], t[2]) - grow, max(t[0], t[2]) + grow
+        reach[k, 2], reach[k, 3] = min(t[1], t[3]) - grow, max(t[1], t[3]) + grow
     for i in range(rows):
         for j in range(cols):
             s = depth[i, j]
@@ -100,6 +106,8 @@ def texture_pass(
                         for c in range(3):
                             rgb[i, j, c] = p[4 + c] * grain
                 for k in range(tapes.shape[0]):
+                    if not (reach[k, 0] <= x <= reach[k, 1] and reach[k, 2] <= y <= reach[k, 3]):
+                        continue
                     t = tapes[k]
                     vx, vy = t[2] - t[0], t[3] - t[1]
                     u = ((x - t[0]) * vx + (y - t[1]) * vy) / (vx * vx + vy * vy)
