@@ -429,6 +429,8 @@ def deploy_stops(
     and the stop is far enough that the robot turning on it (its hopper swings widest) cannot
     touch one."""
     swing = cspace.outer + TOWER_GAP_M / 2
+    # whether a stop and its drive out are free does not depend on the approach: kept per C-space
+    known = cspace.__dict__.setdefault("_stops_free", {}).setdefault((site, hopper_back, drive_out), {})
     headings = sorted(
         (math.remainder(k * math.pi / 8, 2 * math.pi) for k in range(16)),
         key=lambda h: abs(math.remainder(h - approach, 2 * math.pi)),
@@ -450,7 +452,10 @@ def deploy_stops(
                     for tx, ty in towers
                 ):
                     continue
-                if cspace.valid(*stop) and cspace.motion_valid(stop, out):
+                free = known.get((hx, hy, h))
+                if free is None:
+                    free = known[(hx, hy, h)] = cspace.valid(*stop) and cspace.motion_valid(stop, out)
+                if free:
                     stops.append(stop)
     return stops
 

@@ -304,3 +304,17 @@ def test_the_free_cell_check_never_refuses_a_plan_rrt_can_make(monkeypatch, seed
             made += 1
             assert may_join(cspace, start[:2], goal[:2], config.goal_tolerance_m, config.check_step_m)
     assert made >= 6
+
+
+def test_release_stops_are_the_same_when_asked_again_from_another_approach():
+    """The free stops are kept per C-space; asked again, from any approach, the answer is what a new
+    C-space gives."""
+    arena, _ = load_map()
+    grid = OccupancyGrid.from_map(arena, include_hidden=False)
+    site = (arena.sites[0].x, arena.sites[0].y)
+    kept = CSpace(grid, SIDE, tail=(-0.27, 0.08))
+    for approach in (0.0, 2.0, -1.2, 0.0):
+        fresh = CSpace(grid, SIDE, tail=(-0.27, 0.08))
+        expected = deploy_stops(fresh, site, 0.2, 0.4, approach, 0.45, [(site[0] + 0.3, site[1])])
+        assert deploy_stops(kept, site, 0.2, 0.4, approach, 0.45, [(site[0] + 0.3, site[1])]) == expected
+        assert expected
