@@ -318,3 +318,32 @@ def test_release_stops_are_the_same_when_asked_again_from_another_approach():
         expected = deploy_stops(fresh, site, 0.2, 0.4, approach, 0.45, [(site[0] + 0.3, site[1])])
         assert deploy_stops(kept, site, 0.2, 0.4, approach, 0.45, [(site[0] + 0.3, site[1])]) == expected
         assert expected
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_bfs_is_answered_at_once_only_where_it_would_fail(seed):
+    """BFS asked for a goal walled off gives the answer BFS itself gives; between random poses of the
+    bundled arena and through a door, wherever BFS finds a path the free-cell check lets it search."""
+    from shelterbot.behaviours.skills import planning
+    from shelterbot.maps.joined import may_join
+
+    config = PlannerConfig(algorithm="bfs")
+    hop = 2.2 * config.bfs_resolution_m
+    walled = CSpace(OccupancyGrid.from_map(split_arena(door=0.0), include_hidden=False), SIDE)
+    start, goal = (0.6, 1.5, 0.0), (2.4, 1.5, 0.0)
+    assert plan(walled, start, goal, config).reason == planning.plan_bfs(walled, start, goal, config).reason
+    door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
+    assert plan(door, start, goal, config).ok
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    free, x0, y0 = free_cells(cspace, 0.02)
+    cells = np.argwhere(free)
+    rng = np.random.default_rng(seed)
+    found = 0
+    for _ in range(20):
+        (i, j), (k, m) = cells[rng.integers(0, len(cells), 2)]
+        a, b = (x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0), (x0 + (m + 0.5) * 0.02, y0 + (k + 0.5) * 0.02, 0.0)
+        if planning.plan_bfs(cspace, a, b, config).ok:
+            found += 1
+            assert may_join(cspace, a[:2], b[:2], max(config.goal_tolerance_m, hop), hop)
+    assert found >= 10

@@ -208,6 +208,15 @@ def _repair(cspace: CSpace, path: list[Pose]) -> list[Pose] | None:
     return None
 
 
+def _bfs_where_it_can_reach(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> PlanResult:
+    """plan_bfs, answered at once where no chain of free cells joins start and goal: BFS moves between
+    neighbouring cell centres, and from the start or to the goal up to 1.5 diagonals (2.2 cells)."""
+    hop = 2.2 * config.bfs_resolution_m
+    if not may_join(cspace, start[:2], goal[:2], max(config.goal_tolerance_m, hop), hop):
+        return PlanResult(None, "bfs", 0.0, "the goal is not reachable on the grid")
+    return plan_bfs(cspace, start, goal, config)
+
+
 def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> PlanResult:
     """Breadth-first search over (cell, heading) states of a 2 cm grid: drive one cell on, or turn
     45 degrees on the spot where the footprint fits through the turn; then line-of-sight shortcuts
@@ -297,11 +306,11 @@ def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: i
     ):
         return PlanResult(None, config.algorithm, 0.0, "the goal collides at every heading")
     if config.algorithm == "bfs":
-        return plan_bfs(cspace, start, goal, config)
+        return _bfs_where_it_can_reach(cspace, start, goal, config)
     result = plan_rrt(cspace, start, goal, config, seed)
     if result.ok or not config.fallback_bfs:
         return result
-    fallback = plan_bfs(cspace, start, goal, config)
+    fallback = _bfs_where_it_can_reach(cspace, start, goal, config)
     why = f"{config.algorithm}: {result.reason}" + (f"; bfs: {fallback.reason}" if fallback.reason else "")
     return PlanResult(fallback.path, "bfs", result.seconds + fallback.seconds, why)
 
