@@ -262,6 +262,21 @@ def split_arena(door: float) -> ArenaMap:
     return ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), obstacles=walls)
 
 
+def bundled_pose_pairs(seed: int, n: int) -> tuple[CSpace, list[tuple[tuple, tuple]]]:
+    """The bundled arena's C-space and `n` random (start, goal) pairs of free cell centres, facing east."""
+    arena, _ = load_map()
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    free, x0, y0 = free_cells(cspace, 0.02)
+    cells = np.argwhere(free)
+    rng = np.random.default_rng(seed)
+    picks = [cells[rng.integers(0, len(cells), 2)] for _ in range(n)]
+
+    def pose(i: int, j: int) -> tuple[float, float, float]:
+        return x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0
+
+    return cspace, [(pose(*a), pose(*b)) for a, b in picks]
+
+
 def test_rrt_refuses_a_goal_walled_off_from_the_start_without_spending_its_budget(monkeypatch):
     """A plan no chain of free cells can make is refused at once; RRT given the plan anyway spends
     its whole budget and fails as well (its failed plans were most of a round's planning time)."""
@@ -288,18 +303,9 @@ def test_the_free_cell_check_never_refuses_a_plan_rrt_can_make(monkeypatch, seed
     door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
     through = planning.plan_rrt(door, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=seed)
     assert through.ok and may_join(door, (0.6, 1.5), (2.4, 1.5), config.goal_tolerance_m, config.check_step_m)
-    arena, _ = load_map()
-    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
-    free, x0, y0 = free_cells(cspace, 0.02)
-    cells = np.argwhere(free)
-    rng = np.random.default_rng(seed)
+    cspace, pairs = bundled_pose_pairs(seed, 12)
     made = 0
-    for _ in range(12):
-        (i, j), (k, m) = cells[rng.integers(0, len(cells), 2)]
-        start, goal = (
-            (x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0),
-            (x0 + (m + 0.5) * 0.02, y0 + (k + 0.5) * 0.02, 0.0),
-        )
+    for start, goal in pairs:
         if planning.plan_rrt(cspace, start, goal, config, seed=seed).ok:
             made += 1
             assert may_join(cspace, start[:2], goal[:2], config.goal_tolerance_m, config.check_step_m)
@@ -334,16 +340,31 @@ def test_bfs_is_answered_at_once_only_where_it_would_fail(seed):
     assert plan(walled, start, goal, config).reason == planning.plan_bfs(walled, start, goal, config).reason
     door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
     assert plan(door, start, goal, config).ok
-    arena, _ = load_map()
-    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
-    free, x0, y0 = free_cells(cspace, 0.02)
-    cells = np.argwhere(free)
-    rng = np.random.default_rng(seed)
+    cspace, pairs = bundled_pose_pairs(seed, 20)
     found = 0
-    for _ in range(20):
-        (i, j), (k, m) = cells[rng.integers(0, len(cells), 2)]
-        a, b = (x0 + (j + 0.5) * 0.02, y0 + (i + 0.5) * 0.02, 0.0), (x0 + (m + 0.5) * 0.02, y0 + (k + 0.5) * 0.02, 0.0)
+    for a, b in pairs:
         if planning.plan_bfs(cspace, a, b, config).ok:
             found += 1
             assert may_join(cspace, a[:2], b[:2], max(config.goal_tolerance_m, hop), hop)
     assert found >= 10
+
+
+def test_a_run_against_the_wall_clock_has_the_planners_compiled_before_its_first_tick():
+    """A board run's first plan took 1.05 s compiling the planners' kernels (a fresh install), and the
+    board's readings went stale meanwhile (a fault at 1.5 s). The warm-up plans once before the run."""
+    import subprocess
+    import sys
+
+    script = (
+        "from shelterbot.maps.io import load_map\n"
+        "from shelterbot.hal.profiles import load_profile\n"
+        "from shelterbot.tools.warm_up import warm_up_planners\n"
+        "from shelterbot.maps import cspace, joined\n"
+        "from shelterbot.common.lazy_jit import LazyKernel\n"
+        "arena, _ = load_map()\n"
+        "warm_up_planners(arena.prior(), load_profile('rss2015'))\n"
+        "kernels = [cspace._se2_motion_valid, cspace._bfs, cspace._validity_grid, joined._joined]\n"
+        "print(all(not isinstance(k, LazyKernel) and k.signatures for k in kernels))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.stdout.strip() == "True", done.stderr[-2000:]
