@@ -3,6 +3,7 @@ simulated clock whose waiting steps the physics. Sensors are sampled when read."
 
 from __future__ import annotations
 
+import functools
 from typing import Literal
 
 from ..maps.model import ArenaMap
@@ -76,10 +77,8 @@ class SimCamera:
         self.seq += 1
         if self.world.rng.random() < self.world.faults.camera_drop:
             return None
-        scene, renderer = self.renderer.scene(), self.renderer
-        return DrawnOnUse(
-            self.world.time, self.seq, self.spec, lambda: renderer.draw(scene), self.world.profile.has("depth")
-        )
+        draw = functools.partial(self.renderer.draw, self.renderer.scene())
+        return DrawnOnUse(self.world.time, self.seq, self.spec, draw, self.world.profile.has("depth"))
 
 
 class SimArmDevice:

@@ -87,13 +87,9 @@ class CameraRenderer:
         c, s = math.cos(th), math.sin(th)
         return px + c * self.spec.x - s * self.spec.y, py + s * self.spec.x + c * self.spec.y, self.spec.z, th
 
-    def render(self) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb uint8 H x W x 3, depth float32 H x W with NaN where invalid)."""
-        return self.draw(self.scene())
-
     def scene(self) -> Scene:
         """What a frame taken now shows: the camera's pose, the objects where they stand, and this
-        frame's random draws (made now, in the order `render` always made them)."""
+        frame's random draws (made now, in the order a frame has always drawn them)."""
         w = self.world
         cx, cy, cz, th = self.camera_origin()
         objects = list(self._objects())
@@ -106,7 +102,8 @@ class CameraRenderer:
         return Scene(cx, cy, cz, th, objects, light, gain, offset)
 
     def draw(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-        """The frame of a `scene` (rgb, depth): a function of the scene alone, whenever it is called."""
+        """The frame of a `scene`: (rgb uint8 H x W x 3, depth float32 H x W, NaN where invalid), a
+        function of the scene alone, whenever it is called."""
         w = self.world
         spec = self.spec
         cx, cy, cz, th = scene.cx, scene.cy, scene.cz, scene.th

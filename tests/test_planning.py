@@ -349,7 +349,7 @@ def test_bfs_is_answered_at_once_only_where_it_would_fail(seed):
     assert found >= 10
 
 
-def test_a_run_against_the_wall_clock_has_the_planners_compiled_before_its_first_tick():
+def test_the_warm_up_before_a_robot_run_compiles_the_planners_kernels():
     """A board run's first plan took 1.05 s compiling the planners' kernels (a fresh install), and the
     board's readings went stale meanwhile (a fault at 1.5 s). The warm-up plans once before the run."""
     import subprocess

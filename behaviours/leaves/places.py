@@ -9,6 +9,7 @@ from ..skills.planning import (
     CSpace,
     construction_site,
     reachable_cells,
+    robot_cspace,
 )
 from .access import block_memory, robot_map, robot_profile
 
@@ -70,10 +71,7 @@ def range_to_towers(
 
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
     """The C-space of `grid` for this robot: its square base and the hopper behind it."""
-    profile = robot_profile(ctx)
-    hopper = profile.hopper
-    tail = (hopper.rear_x, hopper.half_width) if hopper is not None else None
-    return CSpace(grid, profile.footprint_side, tail=tail)
+    return robot_cspace(grid, robot_profile(ctx))
 
 
 def cspace(ctx: RunContext) -> CSpace:

@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...common.lazy_jit import lazy_njit
+from ...hal.profiles import RobotProfile
 from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C-space)
     TOWER_GAP_M,
     CSpace,
@@ -138,6 +139,13 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
             return PlanResult(path, config.algorithm, time.perf_counter() - t0)
         reason = "the path failed the dense check"
     return PlanResult(None, config.algorithm, time.perf_counter() - t0, reason)
+
+
+def robot_cspace(grid, profile: RobotProfile) -> CSpace:
+    """The C-space of `grid` for a robot of `profile`: its square base and the hopper behind it."""
+    hopper = profile.hopper
+    tail = (hopper.rear_x, hopper.half_width) if hopper is not None else None
+    return CSpace(grid, profile.footprint_side, tail=tail)
 
 
 def ompl_yaw(theta: float) -> float:
