@@ -101,6 +101,16 @@ class CameraRenderer:
         offset = int(w.rng.integers(0, 3 * self.dx.size))
         return Scene(cx, cy, cz, th, objects, light, gain, offset)
 
+    def warm_up(self) -> None:
+        """Draw a box and a ball ahead of the camera (in the realistic camera's light), so that every
+        drawing kernel is compiled before a run against the clock; no random number is drawn."""
+        cx, cy, cz, th = self.camera_origin()
+        c, s = math.cos(th), math.sin(th)
+        box = (cx + 0.5 * c, cy + 0.5 * s, 0.0, BLOCK_SIZE_M / 2, 0.0, BLOCK_SIZE_M, "box", "red")
+        ball = (cx + 0.8 * c, cy + 0.8 * s, 0.0, 0.04, cz - 0.04, cz + 0.04, "ball", "blue")
+        light = None if self.realism == 0 else (np.ones(3, np.float32), 0.1, 0.0, 0.1, 1.0)
+        self.draw(Scene(cx, cy, cz, th, [box, ball], light, np.float32(1.0), 0))
+
     def draw(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """The frame of a `scene`: (rgb uint8 H x W x 3, depth float32 H x W, NaN where invalid), a
         function of the scene alone, whenever it is called."""

@@ -349,22 +349,31 @@ def test_bfs_is_answered_at_once_only_where_it_would_fail(seed):
     assert found >= 10
 
 
-def test_the_warm_up_before_a_robot_run_compiles_the_planners_kernels():
-    """A board run's first plan took 1.05 s compiling the planners' kernels (a fresh install), and the
-    board's readings went stale meanwhile (a fault at 1.5 s). The warm-up plans once before the run."""
+def test_after_the_warm_up_a_round_compiles_no_kernel_of_the_robots_skills():
+    """A kernel compiled during a tick holds the interpreter for seconds: on a board, the readings go
+    stale and the run faults (seen twice in fresh-clone CI, at 1.5 s: the planners, then the range
+    model). After the warm-up, 60 s of the primary mission in the sim (a depth camera, sonars)
+    compiles nothing more outside the sim's own geometry (maps.segments)."""
     import subprocess
     import sys
 
-    script = (
-        "from shelterbot.maps.io import load_map\n"
-        "from shelterbot.hal.profiles import load_profile\n"
-        "from shelterbot.tools.warm_up import warm_up_planners\n"
-        "from shelterbot.maps import cspace, joined\n"
-        "from shelterbot.common.lazy_jit import LazyKernel\n"
-        "arena, _ = load_map()\n"
-        "warm_up_planners(arena.prior(), load_profile('rss2015'))\n"
-        "kernels = [cspace._se2_motion_valid, cspace._bfs, cspace._validity_grid, joined._joined]\n"
-        "print(all(not isinstance(k, LazyKernel) and k.signatures for k in kernels))\n"
-    )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
-    assert done.stdout.strip() == "True", done.stderr[-2000:]
+    script = f"""
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from kernel_census import compiled_since, kernel_signatures
+from shelterbot.maps.io import bundled_arena_path, load_map
+from shelterbot.hal.profiles import load_profile
+from shelterbot.tools.warm_up import warm_up
+from shelterbot.tools.batch import Job, run_job
+
+robot_side = ("shelterbot.behaviours", "shelterbot.maps")
+sim_geometry = ("shelterbot.maps.segments",)
+warm_up(load_map()[0].prior(), load_profile("rss2015"))
+before = kernel_signatures(robot_side, sim_geometry)
+row = run_job(Job("primary", 1, map_file=str(bundled_arena_path()), duration=60))
+assert row["error"] == "none", row["error"]
+print(compiled_since(before, robot_side, sim_geometry))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout

@@ -219,9 +219,9 @@ def execute(o: RunOptions) -> None:
             claim_output(trace_path, "--trace", inputs, o.force)
         if o.hal.startswith(("serial:", "ros2")):
             prior = load_map_or_exit(o.map_file).prior()
-            from .warm_up import warm_up_planners
+            from .warm_up import warm_up
 
-            warm_up_planners(prior, loaded.robot)  # no compile stalls the robot's first plan
+            warm_up(prior, loaded.robot)  # no compile stalls a tick on the robot
         backend = make_backend(o.hal, loaded.robot, o.map_file, o.seed, o.faults, o.realtime, o.camera)
         try:
             check_devices(loaded, set(backend.devices), o.hal.split("?")[0])
