@@ -25,7 +25,6 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from ..maps.model import ArenaMap
 from ..sim.faults import Faults
@@ -47,7 +46,7 @@ from .protocol import (
     Sensors,
     Servo,
 )
-from .sim import make_sim_hal
+from .sim import make_sim_hal, warm_up_sim
 
 
 class CameraStream:
@@ -151,21 +150,13 @@ class BoardEmulator:
             Servo.DOOR: hopper.door_closed_us if hopper else 0,
             Servo.REAR_WALL: profile.channel.rear_wall_closed_us if profile.channel else 0,
         }
-        if camera_port is not None and "camera" in self.hal.devices:
-            self.hal.devices["camera"].renderer.warm_up()
-        self._warm_up_sensors()
+        warm_up_sim(self.hal)  # before the pty is offered: no compile holds a report later
         self._t0 = time.monotonic()
         self._open()
         self.camera: CameraStream | None = None
         if camera_port is not None and "camera" in self.hal.devices:
             self.camera = CameraStream(camera_port)
             self.log(f"camera {self.camera.url}")
-
-    def _warm_up_sensors(self) -> None:
-        """Cast the sonars' and the fault model's rays once, so that no compile stalls the loop."""
-        x, y, _ = self.world.pose
-        self.world.segments.cast(np.full((1, 1), x), np.full((1, 1), y), np.zeros((1, 3)), 1.0)
-        self.world.grid.cast(np.full(12, x), np.full(12, y), np.zeros(12), 2.0)
 
     # ---- the pty ---------------------------------------------------------------------------
 

@@ -21,7 +21,7 @@ from ..sim.faults import Faults
 from .kinematics import dead_reckon, metres_per_tick, wheel_speeds
 from .profiles import RobotProfile
 from .ros2_backend import import_rclpy
-from .sim import make_sim_hal
+from .sim import make_sim_hal, warm_up_sim
 
 CMD_TIMEOUT_S = 0.5
 SENSOR_HZ = 20.0
@@ -53,6 +53,7 @@ class Ros2SimRobot:
         from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
         self.hal = make_sim_hal(arena, profile, seed, faults)
+        warm_up_sim(self.hal)  # before serving: no compile holds a reading later
         self.world, self.profile, self.log = self.hal.world, profile, log
         self.devices = self.hal.devices
         self.sim_time = sim_time

@@ -6,6 +6,8 @@ from __future__ import annotations
 import functools
 from typing import Literal
 
+import numpy as np
+
 from ..maps.model import ArenaMap
 from ..sim.camera import CameraRenderer
 from ..sim.faults import Faults
@@ -149,3 +151,14 @@ def make_sim_hal(
     clock = SimClock(advance=world.step_until)
     guard_reads(devices, clock, profile.freshness)
     return Hal(clock, devices, name="sim", world=world)
+
+
+def warm_up_sim(hal: Hal) -> None:
+    """Compile every kernel the sim's sensors and camera use (no random number is drawn), for a sim
+    that serves a robot against the wall clock: a compile mid-loop would hold its readings."""
+    world = hal.world
+    x, y, _ = world.pose
+    world.segments.cast(np.full((1, 1), x), np.full((1, 1), y), np.zeros((1, 3)), 1.0)  # the sonars
+    world.grid.cast(np.full(12, x), np.full(12, y), np.zeros(12), 2.0)  # the fault model's look round
+    if "camera" in hal.devices:
+        hal.devices["camera"].renderer.warm_up()
