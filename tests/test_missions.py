@@ -193,8 +193,10 @@ def test_kidnapped_the_primary_finds_itself_again_and_builds_its_tower():
 def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_finds_itself_and_builds(tmp_path):
     """The same kidnap with the primary's global check turned off: its filter is lost; after 15 s lost
     the engine switches to the fallback, which starts again from a global reset with its own settings
-    (its global check on), re-localizes and goes on to collect. A tower at the site follows in most
-    such rounds, not all (6 of 10 switched seeds on one host): asked of the first of seeds 2, 3, 6."""
+    (its global check on), re-localizes and goes on to collect. Most such rounds switch, not all (a
+    kidnap can land the robot where its filter still tracks it: seeds 1-8 switched in 7, and 6 of
+    those built), and a tower at the site follows in most that do: asked of seeds 2, 3, 6 in turn,
+    at most one may keep the primary, and one that switched must build."""
     import shutil
     import statistics
 
@@ -204,10 +206,14 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_
     leaf = "- Localize: {particles: 800}"
     assert leaf in text
     primary.write_text(text.replace(leaf, "- Localize: {particles: 800, global_check: false}"))
-    built = []
+    built, kept = [], []
     for seed in ("2", "3", "6"):
         trace = tmp_path / f"seed{seed}.mcap"
         summary = sim_json(str(primary), "--faults", "kidnap_at_s=60", "--seed", seed, trace=trace)
+        if summary["final_mission"] == "primary":
+            kept.append(seed)
+            assert len(kept) <= 1, kept
+            continue
         assert summary["final_mission"] == "fallback"
         # lost at 60 s, and 15 s of it; judged lost once the fit has degraded: 75-285 s by seed and host
         # (a wrong pose can fit a maze for minutes; rounds differ across CPUs, most likely in numpy's

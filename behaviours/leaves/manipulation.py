@@ -68,16 +68,23 @@ class ApproachArgs(LeafArgs):
     )
 
 
+class ApproachBlockArgs(ApproachArgs):
+    slow_within: float = arg(
+        0.08, unit="m", description="once aligned, creep from this far short of the jaws (by odometry)", ge=0
+    )
+
+
 @register
 class ApproachBlock(Leaf):
     """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
-    approaching slowly) and Block Aligned (creep straight on, the block now below the camera's view,
-    until the gripper's bump switch closes). Runs; succeeds on the switch; fails when the block is
-    lost from view before it was aligned, when a front bumper closes first, or when driving on would
-    hit a tower released beside the block. Put a timeout round it."""
+    approaching slowly) and Block Aligned (straight on, the block now below the camera's view, at the
+    approach speed by odometry and then creeping, until the gripper's bump switch closes). Runs;
+    succeeds on the switch; fails when the block is lost from view before it was aligned, when a
+    front bumper closes first, or when driving on would hit a tower released beside the block. Put
+    a timeout round it."""
 
     kind = "ApproachBlock"
-    Args = ApproachArgs
+    Args = ApproachBlockArgs
     optional_reads = {"pose": "pose"}
     writes = {"block_visible": "bool"}
     capabilities = frozenset({"camera", "drive", "gripper"})
@@ -91,6 +98,7 @@ class ApproachBlock(Leaf):
         self.last_t = self.ctx.clock.now()
         self.missed = 0
         self.ahead = 0.0  # the block's distance ahead when last seen (m)
+        self.aligned_at: tuple[float, float] | None = None  # where the robot was when it aligned
 
     def _tower_ahead(self, distance: float) -> bool:
         pose = self.read("pose")
@@ -98,6 +106,16 @@ class ApproachBlock(Leaf):
         if pose is None or not towers:
             return False
         return tower_in_the_way(pose, distance, robot_profile(self.ctx).footprint_side / 2, towers)
+
+    def _blind_speed(self) -> float:
+        """The aligned robot's speed: the approach speed while, by odometry since it aligned, the
+        block is more than `slow_within` short of the open jaws; the creep from there, or without a pose."""
+        pose = self.read("pose")
+        if pose is None or self.aligned_at is None:
+            return self.args.creep
+        jaws = pose_target(robot_profile(self.ctx).arm, "ready")[0]
+        left = self.ahead - jaws - math.hypot(pose[0] - self.aligned_at[0], pose[1] - self.aligned_at[1])
+        return self.args.speed if left > self.args.slow_within else self.args.creep
 
     def step(self) -> Status:
         ctx = self.ctx
@@ -114,7 +132,7 @@ class ApproachBlock(Leaf):
             stop(ctx)  # servoing on would push the base's corner into a tower standing by the block
             return Status.FAILURE
         if self.aligned:
-            drive(ctx, self.args.creep, 0.0)
+            drive(ctx, self._blind_speed(), 0.0)
             return Status.RUNNING
         frame = ctx.read("camera")
         if frame is None:  # a dropped frame is no news: the last command stands (counted as misses, four
@@ -134,7 +152,9 @@ class ApproachBlock(Leaf):
         near = self.ahead < self.args.blind_distance
         if near and abs(bearing) < self.args.aligned_within:
             self.aligned = True
-            drive(ctx, self.args.creep, 0.0)
+            pose = self.read("pose")
+            self.aligned_at = None if pose is None else (pose[0], pose[1])
+            drive(ctx, self._blind_speed(), 0.0)
             return Status.RUNNING
         forward = self.args.speed if abs(bearing) < 0.3 else 0.0
         drive(ctx, forward if not near else self.args.creep, turn)
