@@ -63,6 +63,7 @@ class CSpace:
         # the base on a straight move; the final path check has it).
         self._square_x, self._square_y = np.ascontiguousarray(square[:, 0]), np.ascontiguousarray(square[:, 1])
         self.square_outer = half * math.sqrt(2)
+        self.memo: dict = {}  # answers that depend on this C-space alone, kept by the functions that give them
 
     def valid(self, x: float, y: float, theta: float) -> bool:
         """One pose (compiled: OMPL calls this thousands of times per plan)."""
@@ -362,7 +363,7 @@ def free_cells(cspace: CSpace, resolution: float, theta: float = 0.0) -> tuple[n
 def heading_validity(cspace: CSpace, resolution: float) -> np.ndarray:
     """valid[k, i, j]: the footprint fits at heading k * 11.25 degrees (the square repeats every 90)
     in cell (i, j) of a `resolution` grid. Computed once per map and resolution, then kept."""
-    cache = cspace.__dict__.setdefault("_validity", {})
+    cache = cspace.memo.setdefault("heading validity", {})
     if resolution not in cache:
         cache[resolution] = np.stack([free_cells(cspace, resolution, k * math.pi / 16)[0] for k in range(8)])
     return cache[resolution]
@@ -430,7 +431,7 @@ def deploy_stops(
     touch one."""
     swing = cspace.outer + TOWER_GAP_M / 2
     # whether a stop and its drive out are free does not depend on the approach: kept per C-space
-    known = cspace.__dict__.setdefault("_stops_free", {}).setdefault((site, hopper_back, drive_out), {})
+    known = cspace.memo.setdefault(("free stops", site, hopper_back, drive_out), {})
     headings = sorted(
         (math.remainder(k * math.pi / 8, 2 * math.pi) for k in range(16)),
         key=lambda h: abs(math.remainder(h - approach, 2 * math.pi)),

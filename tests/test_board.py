@@ -239,26 +239,17 @@ def test_once_the_emulator_offers_its_pty_drawing_frames_and_casting_sonars_comp
     fresh install) held its reports for over the laptop's 0.3 s bound, and the run faulted at 0.5 s.
     It compiles what its camera and sensors use before it offers the pty; then 90 s of a round (it
     sees, and picks up, a block) compile nothing more."""
-    script = f"""
-import sys
-sys.path.insert(0, {str(Path(__file__).parent)!r})
-from kernel_census import compiled_since, kernel_signatures
-from shelterbot.hal.board_emulator import BoardEmulator
-from shelterbot.hal.profiles import load_profile
-from shelterbot.maps.io import bundled_arena_path, load_map
-from shelterbot.tools.batch import Job, run_job
+    from kernel_census import compiled_in_a_round
 
-board = BoardEmulator(load_map()[0], load_profile("rss2015"), seed=1, log=lambda line: None, camera_port=0)
-drawing = ("shelterbot.sim", "shelterbot.maps.segments", "shelterbot.maps.grid")
-before = kernel_signatures(drawing)
-board.serve(duration_s=0)
-row = run_job(Job("primary", 1, map_file=str(bundled_arena_path()), duration=90))
-assert row["error"] == "none" and row["blocks_collected"] > 0, row
-print(compiled_since(before, drawing))
-"""
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
+    setup = (
+        "from shelterbot.hal.board_emulator import BoardEmulator\n"
+        "from shelterbot.hal.profiles import load_profile\n"
+        "from shelterbot.maps.io import load_map\n"
+        "board = BoardEmulator(load_map()[0], load_profile('rss2015'), seed=1, log=lambda line: None, camera_port=0)\n"
+        "board.serve(duration_s=0)"
+    )
+    drawing = ("shelterbot.sim", "shelterbot.maps.segments", "shelterbot.maps.grid")
+    assert compiled_in_a_round(setup, drawing, duration=90, blocks=1) == []
 
 
 def test_the_board_watchdog_stops_the_motors_when_the_laptop_goes_quiet(emulator):

@@ -354,26 +354,13 @@ def test_after_the_warm_up_a_round_compiles_no_kernel_of_the_robots_skills():
     stale and the run faults (seen twice in fresh-clone CI, at 1.5 s: the planners, then the range
     model). After the warm-up, 60 s of the primary mission in the sim (a depth camera, sonars)
     compiles nothing more outside the sim's own geometry (maps.segments)."""
-    import subprocess
-    import sys
+    from kernel_census import compiled_in_a_round
 
-    script = f"""
-import sys
-sys.path.insert(0, {str(Path(__file__).parent)!r})
-from kernel_census import compiled_since, kernel_signatures
-from shelterbot.maps.io import bundled_arena_path, load_map
-from shelterbot.hal.profiles import load_profile
-from shelterbot.tools.warm_up import warm_up
-from shelterbot.tools.batch import Job, run_job
-
-robot_side = ("shelterbot.behaviours", "shelterbot.maps")
-sim_geometry = ("shelterbot.maps.segments",)
-warm_up(load_map()[0].prior(), load_profile("rss2015"))
-before = kernel_signatures(robot_side, sim_geometry)
-row = run_job(Job("primary", 1, map_file=str(bundled_arena_path()), duration=60))
-assert row["error"] == "none", row["error"]
-print(compiled_since(before, robot_side, sim_geometry))
-"""
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
+    setup = (
+        "from shelterbot.maps.io import load_map\n"
+        "from shelterbot.hal.profiles import load_profile\n"
+        "from shelterbot.tools.warm_up import warm_up\n"
+        "warm_up(load_map()[0].prior(), load_profile('rss2015'))"
+    )
+    robot_side, sim_geometry = ("shelterbot.behaviours", "shelterbot.maps"), ("shelterbot.maps.segments",)
+    assert compiled_in_a_round(setup, robot_side, sim_geometry, duration=60) == []

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..behaviours.skills.localization import LocalizationParams, ParticleFilter
+from ..behaviours.skills.localization import Beams, LocalizationParams, ParticleFilter
 from ..behaviours.skills.planning import PlannerConfig, nearest_valid, plan, robot_cspace
 from ..behaviours.skills.sensing import fiducial_beams, sonar_beams
 from ..hal.interfaces import SonarReading
@@ -28,10 +28,10 @@ def warm_up(prior: ArenaMap, profile: RobotProfile) -> None:
         grid.cast(np.full(9, start[0]), np.full(9, start[1]), start[2], 2.0)  # the wall follower's look ahead
 
 
-def warm_up_planners(prior: ArenaMap, profile: RobotProfile, grid: OccupancyGrid | None = None) -> Pose | None:
+def warm_up_planners(prior: ArenaMap, profile: RobotProfile, grid: OccupancyGrid) -> Pose | None:
     """Plan from the map's start to its site (or to the start) with RRT and then BFS, and look for an
-    escape from the start, on this robot's C-space of the map; returns the valid start it used."""
-    space = robot_cspace(grid or OccupancyGrid.from_map(prior, include_hidden=False), profile)
+    escape from the start, on this robot's C-space of `grid`; returns the valid start it used."""
+    space = robot_cspace(grid, profile)
     start = nearest_valid(space, (prior.start.x, prior.start.y, prior.start.theta), radius=0.3)
     if start is None:
         return None
@@ -49,7 +49,7 @@ def warm_up_localization(grid: OccupancyGrid, profile: RobotProfile, start: Pose
     names = tuple(m.name for m in profile.sonars)
     beams = sonar_beams(SonarReading(0.0, names, (1.0,) * len(names)), profile)
     if profile.camera is not None:
-        beams = type(beams).concat(beams, _depth_beams(profile.camera))
+        beams = Beams.concat(beams, _depth_beams(profile.camera))
     for model in ("document", "likelihood"):
         params = LocalizationParams(model=model, particles=50, global_check=False)
         pf = ParticleFilter(grid, params, np.random.default_rng(0))
@@ -57,7 +57,7 @@ def warm_up_localization(grid: OccupancyGrid, profile: RobotProfile, start: Pose
         pf.update(beams, 0.0, force=True)
 
 
-def _depth_beams(camera: CameraSpec):
+def _depth_beams(camera: CameraSpec) -> Beams:
     from ..behaviours.skills.depth_fiducials import extract_fiducials
 
     depth = np.full((camera.height, camera.width), 1.5, np.float32)  # a wall 1.5 m away everywhere

@@ -70,7 +70,7 @@ class ApproachArgs(LeafArgs):
 
 class ApproachBlockArgs(ApproachArgs):
     slow_within: float = arg(
-        0.08, unit="m", description="once aligned, creep from this far short of the jaws (by odometry)", ge=0
+        0.08, unit="m", description="once aligned, creep from this far short of the jaws (by the pose estimate)", ge=0
     )
 
 
@@ -78,7 +78,7 @@ class ApproachBlockArgs(ApproachArgs):
 class ApproachBlock(Leaf):
     """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
     approaching slowly) and Block Aligned (straight on, the block now below the camera's view, at the
-    approach speed by odometry and then creeping, until the gripper's bump switch closes). Runs;
+    approach speed by the pose estimate and then creeping, until the gripper's bump switch closes). Runs;
     succeeds on the switch; fails when the block is lost from view before it was aligned, when a
     front bumper closes first, or when driving on would hit a tower released beside the block. Put
     a timeout round it."""
@@ -99,6 +99,7 @@ class ApproachBlock(Leaf):
         self.missed = 0
         self.ahead = 0.0  # the block's distance ahead when last seen (m)
         self.aligned_at: tuple[float, float] | None = None  # where the robot was when it aligned
+        self.to_jaws = 0.0  # the block's distance ahead of the open jaws then (m)
 
     def _tower_ahead(self, distance: float) -> bool:
         pose = self.read("pose")
@@ -108,13 +109,12 @@ class ApproachBlock(Leaf):
         return tower_in_the_way(pose, distance, robot_profile(self.ctx).footprint_side / 2, towers)
 
     def _blind_speed(self) -> float:
-        """The aligned robot's speed: the approach speed while, by odometry since it aligned, the
-        block is more than `slow_within` short of the open jaws; the creep from there, or without a pose."""
+        """The aligned robot's speed: the approach speed while, by the pose estimate since it aligned,
+        the block is more than `slow_within` short of the open jaws; the creep from there, or without a pose."""
         pose = self.read("pose")
         if pose is None or self.aligned_at is None:
             return self.args.creep
-        jaws = pose_target(robot_profile(self.ctx).arm, "ready")[0]
-        left = self.ahead - jaws - math.hypot(pose[0] - self.aligned_at[0], pose[1] - self.aligned_at[1])
+        left = self.to_jaws - math.hypot(pose[0] - self.aligned_at[0], pose[1] - self.aligned_at[1])
         return self.args.speed if left > self.args.slow_within else self.args.creep
 
     def step(self) -> Status:
@@ -154,6 +154,7 @@ class ApproachBlock(Leaf):
             self.aligned = True
             pose = self.read("pose")
             self.aligned_at = None if pose is None else (pose[0], pose[1])
+            self.to_jaws = self.ahead - pose_target(robot_profile(ctx).arm, "ready")[0]
             drive(ctx, self._blind_speed(), 0.0)
             return Status.RUNNING
         forward = self.args.speed if abs(bearing) < 0.3 else 0.0
