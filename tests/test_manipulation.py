@@ -329,11 +329,11 @@ def test_the_grasp_skill_closes_lifts_checks_the_jaws_and_releases_over_the_funn
 @pytest.mark.parametrize("faults", [None, "camera_realism=1,encoder_slip=0.05,sonar_dropout=0.1"])
 def test_an_aligned_approach_creeps_only_the_last_centimetres_and_still_grasps(tmp_path, faults):
     """Once aligned, the block is below the camera's view: the robot drives on at the approach speed
-    by odometry and creeps only the last `slow_within` to the jaws (creeping the whole blind 0.3 m
+    by the pose estimate and creeps only the last `slow_within` to the jaws (creeping the whole blind 0.3 m
     took 6 s of every pick-up). Against creeping all the way, the block is in the hopper sooner, and
     the jaws get it all the same."""
     grasped = {}
-    for name, slow_within in (("odometry", None), ("creep all the way", 5.0)):
+    for name, slow_within in (("driving on", None), ("creep all the way", 5.0)):
         text = (
             SERVO_PAST_A_TOWER
             if slow_within is None
@@ -350,4 +350,4 @@ def test_an_aligned_approach_creeps_only_the_last_centimetres_and_still_grasps(t
         assert result.outcome == "success", name
         assert hal.world.hopper.columns == [["red"], []], name
         grasped[name] = next(t for t, e in hal.world.events if e.startswith("grasp"))
-    assert grasped["odometry"] < grasped["creep all the way"] - 2.0, grasped
+    assert grasped["driving on"] < grasped["creep all the way"] - 2.0, grasped
