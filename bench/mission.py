@@ -66,6 +66,15 @@ def oracle_seconds(arena) -> float | None:
     return best / PROFILE.drive.speed_limit + 6 * PICKUP_S
 
 
+def _seconds(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f} s"
+
+
+def _share_placed(rows: list[dict]) -> float:
+    """The mean share of the six blocks of a tower (or wall) that a round left at the site, each round capped at six."""
+    return round(sum(min(r.get("blocks_placed") or 0, 6) / 6 for r in rows) / len(rows), 3) if rows else 0.0
+
+
 def _per_family(rows: list[dict], labels: dict[str, str], oracle: dict[str, float]) -> dict[str, dict]:
     """Success rate (with its 95% interval), blocks and time/oracle per arena family."""
     out = {}
@@ -79,10 +88,12 @@ def _per_family(rows: list[dict], labels: dict[str, str], oracle: dict[str, floa
             "success_rate": round(wins / len(mine), 3),
             "success_95ci": [round(lo, 3), round(hi, 3)],
             "mean_blocks_collected": round(statistics.mean(r.get("blocks_collected") or 0 for r in mine), 2),
+            "mean_share_of_six_placed": _share_placed(mine),
             "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
         }
         print(
             f"  {family:<15} {wins}/{len(mine)} ({lo:.0%}-{hi:.0%}), blocks {out[family]['mean_blocks_collected']}, "
+            f"placed {out[family]['mean_share_of_six_placed']:.0%} of six, "
             f"time/oracle {out[family]['median_oracle_ratio']}"
         )
     return out
@@ -116,7 +127,8 @@ def main() -> None:
         print(
             f"  [{done[0]}/{len(jobs)}] {row['mission']:<9} {row['map']:<40} "
             f"{'success' if row.get('success') else 'no tower':<9} blocks {row.get('blocks_collected')} "
-            f"tower at {row.get('tower_time_s')} s wall {row['wall_s']:.0f} s {row['error'] if failed(row) else ''}",
+            f"tower at {_seconds(row.get('tower_time_s'))} wall {row['wall_s']:.0f} s "
+            f"{row['error'] if failed(row) else ''}",
             flush=True,
         )
 
@@ -162,6 +174,7 @@ def main() -> None:
             "real_time_factor": round(600.0 / round_wall, 1),
             "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
             "mean_blocks_collected": st["mean_blocks_collected"],
+            "mean_share_of_six_placed": _share_placed(generated),
             "errors": st["errors"],
             "families": _per_family(generated, labels, oracle),
         }
@@ -169,7 +182,8 @@ def main() -> None:
             f"{mission}: {wins}/{len(generated)} generated arenas ({lo:.0%}-{hi:.0%}), legacy "
             f"{sum(1 for r in legacy if r.get('success'))}/{len(legacy)}; a round in {round_wall:.1f} s wall "
             f"({600 / round_wall:.0f}x real time, target >= 20x); time to tower / oracle "
-            f"{figures[mission]['median_oracle_ratio']}"
+            f"{figures[mission]['median_oracle_ratio']}; of the six, "
+            f"{figures[mission]['mean_share_of_six_placed']:.0%} placed at the site (generated arenas)"
         )
     print(json.dumps(figures))
 

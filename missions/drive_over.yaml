@@ -99,12 +99,15 @@ tree:
                       - condition: not deploy_due and round_elapsed_s >= collect_after_s
                       - DetectBlocks
                       - BlockAwayFromSite
+                      - BlockNotGivenUp  # failed twice already (by a wall, in a corner): find another
                       - selector:
                           memory: true
                           children:
                             - subtree: drive-over collection
                             - sequence:
+                                name: give this block a rest
                                 children:
+                                  - GiveUpBlock
                                   - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                                   - fail
                 - sequence:

@@ -1,6 +1,7 @@
 """Arenas unlike the classic generator's: exploration reaches every part of an S-shaped route, and
 blocks in a corner or by a wall are collected, with clean sensors and noisy ones."""
 
+import math
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,7 @@ from shelterbot.maps.families import generate
 from shelterbot.maps.model import ArenaMap, Block, Bounds, Pose, Site
 from shelterbot.sim.faults import Faults
 from shelterbot.sim.scoring import score
+from shelterbot.sim.sensors import read_bumpers
 
 MISSIONS = Path(__file__).parent.parent / "missions"
 
@@ -50,3 +52,38 @@ def test_a_block_in_a_corner_and_one_by_a_wall_are_both_collected(faults):
     Engine(mission, hal, None, seed=2, duration_s=240.0, prior_map=arena.prior()).run()
     result = score(hal.world)
     assert result.blocks_placed + result.blocks_held == 2
+
+
+@pytest.mark.parametrize("faults", [Faults(), NOISY], ids=["clean", "noisy"])
+def test_the_drive_over_robot_leaves_a_block_by_a_wall_alone_and_takes_the_free_ones(faults):
+    """A block 0.10 m from a wall cannot pass under a base 0.38 m wide: the drive-over robot does
+    not ram it again and again, and takes in the two free blocks before deploy time."""
+    wall_block = (2.9, 1.5)
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3),
+        start=Pose(x=1.6, y=1.5, theta=0.0),  # facing the block by the wall
+        sites=[Site(x=1.5, y=0.45)],
+        blocks=[
+            Block(x=wall_block[0], y=wall_block[1], colour="red"),
+            Block(x=0.7, y=0.9, colour="blue"),
+            Block(x=0.7, y=2.2, colour="green"),
+        ],
+    )
+    mission = load_mission(MISSIONS / "drive_over.yaml")
+    hal = make_sim_hal(arena, mission.robot, 2, faults)
+    taken: dict[int, float] = {}  # blocks in the channel -> when first
+    bumps: list[float] = []  # times a front bumper closed by the block at the wall
+    pressed_before = False
+
+    def watch(engine: Engine) -> None:
+        nonlocal pressed_before
+        world = hal.world
+        taken.setdefault(len(world.channel), world.time)
+        pressed = read_bumpers(world).any_front
+        if pressed and not pressed_before and math.dist(world.pose[:2], wall_block) < 0.45:
+            bumps.append(world.time)
+        pressed_before = pressed
+
+    Engine(mission, hal, None, seed=2, duration_s=240.0, prior_map=arena.prior(), on_tick=watch).run()
+    assert len(bumps) <= 1, bumps
+    assert 2 in taken and taken[2] < 180.0, taken  # deploy time is 60 s before the end

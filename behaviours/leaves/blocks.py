@@ -62,9 +62,9 @@ class ChooseBlockApproach(Leaf):
 def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, mask=None) -> list[float] | None:
     """A pose facing (bx, by) from about `standoff` away that the planner can reach from `pose` (the
     cells of `mask`, reachable_cells' from `pose` when not given), the nearest the robot first: one
-    with a clear way in if there is one, else any (a block by a wall leaves the way in less than the
-    planner's margin, and servoing still gets it: on construction_map_2011, 1/4 rounds built with
-    only clear ways, 4/4 with this); None when there is none."""
+    with a clear way in if there is one, else any for a gripper robot (its jaws reach past the
+    planner's margin) and none for a channel robot (its base must pass over the block); None when
+    there is none."""
     space = cspace(ctx)
     mask = reachable(ctx, pose) if mask is None else mask
     poses = []
@@ -78,8 +78,8 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, ma
     if not poses:
         return None
     poses.sort(key=lambda p: (p[0], p[1]))  # the nearest standoff first, then the nearest to the robot
-    clear = (p for p in poses if way_in_clear(ctx, space, (p[2][0], p[2][1]), (bx, by)))
-    return next(clear, poses[0])[2]
+    clear = (p[2] for p in poses if way_in_clear(ctx, space, (p[2][0], p[2][1]), (bx, by)))
+    return next(clear, None if robot_profile(ctx).channel is not None else poses[0][2])
 
 
 def way_in_clear(ctx: RunContext, space: CSpace, at: tuple[float, float], block: tuple[float, float]) -> bool:
