@@ -61,6 +61,7 @@ class CameraRenderer:
         self.hnorm = np.hypot(self.dx, self.dy)
         self.bearing = np.arctan2(self.dy, self.dx).astype(np.float32)
         lo, hi = float(self.bearing.min()), float(self.bearing.max())
+        self._bearings = (lo, hi)  # of the pixels' rays, off the heading
         self.fan = np.linspace(lo, hi, max(48, spec.width // 2 + 1)).astype(np.float32)  # one ray per 2 columns
         # the fan is fixed in the robot frame, so each pixel's place between two fan rays is too
         pos = (self.bearing - lo) / (hi - lo) * (len(self.fan) - 1)
@@ -140,7 +141,7 @@ class CameraRenderer:
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
         if scene.light is not None:
-            k = self.clutter
+            k = self.clutter.in_view(cx, cy, th, self._bearings[0], self._bearings[1])
             height = np.float32(w.arena.wall_height)
             texture_pass(
                 rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, self._stripe

@@ -31,6 +31,30 @@ class Clutter:
     wall: np.ndarray
     cast: np.ndarray  # the run's white-balance cast: a gain per channel
 
+    def in_view(self, cx: float, cy: float, th: float, lo: float, hi: float) -> Clutter:
+        """The decals a frame from (cx, cy) facing `th` can show, in their order: those whose bounding
+        circle reaches the rays' bearings `lo`..`hi` off the heading (the others no pixel meets)."""
+
+        def seen(x, y, r):
+            d = np.hypot(x - cx, y - cy)
+            off = np.arctan2(y - cy, x - cx) - th
+            off = np.arctan2(np.sin(off), np.cos(off))
+            widen = np.arcsin(np.minimum(1.0, (r + VIEW_MARGIN_M) / np.maximum(d, 1e-9))) + 1e-3
+            return (d <= r + VIEW_MARGIN_M) | ((off >= lo - widen) & (off <= hi + widen))
+
+        t, p, w = self.tapes.astype(np.float64), self.patches.astype(np.float64), self.wall.astype(np.float64)
+        tape_r = np.hypot(t[:, 2] - t[:, 0], t[:, 3] - t[:, 1]) / 2 + t[:, 4] + 1e-3
+        patch_r = np.hypot(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]) / 2
+        return Clutter(
+            self.tapes[seen((t[:, 0] + t[:, 2]) / 2, (t[:, 1] + t[:, 3]) / 2, tape_r)],
+            self.patches[seen((p[:, 0] + p[:, 2]) / 2, (p[:, 1] + p[:, 3]) / 2, patch_r)],
+            self.wall[seen(w[:, 0], w[:, 1], w[:, 2])],
+            self.cast,
+        )
+
+
+VIEW_MARGIN_M = 0.01  # room for float rounding in `Clutter.in_view`'s cut
+
 
 def make_clutter(arena, rng: np.random.Generator, realism: float) -> Clutter:
     """Clutter for an arena: about one tape and one wooden patch per 2 m^2, a wall stain per metre of wall."""

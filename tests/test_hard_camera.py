@@ -47,3 +47,27 @@ def test_camera_realism_is_a_checked_setting():
         assert "camera_realism" in str(exc)
     else:
         raise AssertionError("camera_realism above 1 was accepted")
+
+
+def test_the_frame_is_the_same_whether_the_decals_out_of_view_are_cut_or_not(monkeypatch):
+    """The renderer hands the texture pass only the decals a frame can show: every frame from 300
+    poses over a cluttered arena, by walls and in the open, is the same bit for bit as with all."""
+    from shelterbot.maps.families import generate
+    from shelterbot.sim.camera import CameraRenderer, Scene
+    from shelterbot.sim.camera_realism import Clutter
+
+    arena = generate("classic", 9000)
+    hal = make_sim_hal(arena, RSS, 7, Faults(camera_realism=1.0))
+    renderer = CameraRenderer(hal.world, RSS.camera)
+    rng = np.random.default_rng(11)
+    b = arena.bounds
+    frames = []
+    for _ in range(300):
+        x, y, th = rng.uniform(b.xmin, b.xmax), rng.uniform(b.ymin, b.ymax), rng.uniform(-np.pi, np.pi)
+        light = (np.ones(3, np.float32), 0.1, 0.0, 0.1, 0.0)
+        frames.append(Scene(x, y, RSS.camera.z, th, [], light, np.float32(1.0), 0))
+    cut = [renderer.draw(scene)[0] for scene in frames]
+    monkeypatch.setattr(Clutter, "in_view", lambda self, *args: self)
+    every = [renderer.draw(scene)[0] for scene in frames]
+    assert all(np.array_equal(a, e) for a, e in zip(cut, every, strict=True))
+    assert len(renderer.clutter.wall) > 5 and len(renderer.clutter.tapes) > 2  # there is clutter to cut
