@@ -5,7 +5,8 @@ Prints, per mission, the success rate (a standing tower of six within 0.3 m of t
 wall time of a full round (its ratio to the round's 600 s of simulated time is the real-time
 factor), and the mission time against an oracle lower bound, as a ratio: the shortest tour from the
 start over the six blocks nearest it and on to the site, on the true map's free grid, driven at the
-robot's top speed, plus the pick-up time of six blocks.
+robot's top speed, plus the pick-up time of six blocks; and the share of the six blocks left at
+the site (a round counts at most six), which for the drive-over design is the share of its wall.
 
 Targets (issue 6): primary at least 90% of 100 generated arenas and every legacy challenge map,
 fallback at least 75%, a round in at most 30 s of wall time. Rounds use the hard camera
