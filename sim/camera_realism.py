@@ -6,6 +6,7 @@ changes; motion blur when the robot turns, and grain. Each is scaled by R."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -31,24 +32,31 @@ class Clutter:
     wall: np.ndarray
     cast: np.ndarray  # the run's white-balance cast: a gain per channel
 
+    @functools.cached_property
+    def _circles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+        """Every decal's bounding circle, grown by `VIEW_MARGIN_M` (centres x, y, radii: the tapes,
+        the patches, then the wall discs) and how many tapes and patches there are."""
+        t, p, w = (a.astype(np.float64) for a in (self.tapes, self.patches, self.wall))
+        x = np.concatenate([(t[:, 0] + t[:, 2]) / 2, (p[:, 0] + p[:, 2]) / 2, w[:, 0]])
+        y = np.concatenate([(t[:, 1] + t[:, 3]) / 2, (p[:, 1] + p[:, 3]) / 2, w[:, 1]])
+        tape_r = np.hypot(t[:, 2] - t[:, 0], t[:, 3] - t[:, 1]) / 2 + t[:, 4] + 1e-3
+        patch_r = np.hypot(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]) / 2
+        r = np.concatenate([tape_r, patch_r, w[:, 2]]) + VIEW_MARGIN_M
+        return x, y, r, len(t), len(p)
+
     def in_view(self, cx: float, cy: float, th: float, lo: float, hi: float) -> Clutter:
         """The decals a frame from (cx, cy) facing `th` can show, in their order: those whose bounding
         circle reaches the rays' bearings `lo`..`hi` off the heading (the others no pixel meets)."""
-
-        def seen(x, y, r):
-            d = np.hypot(x - cx, y - cy)
-            off = np.arctan2(y - cy, x - cx) - th
-            off = np.arctan2(np.sin(off), np.cos(off))
-            widen = np.arcsin(np.minimum(1.0, (r + VIEW_MARGIN_M) / np.maximum(d, 1e-9))) + 1e-3
-            return (d <= r + VIEW_MARGIN_M) | ((off >= lo - widen) & (off <= hi + widen))
-
-        t, p, w = self.tapes.astype(np.float64), self.patches.astype(np.float64), self.wall.astype(np.float64)
-        tape_r = np.hypot(t[:, 2] - t[:, 0], t[:, 3] - t[:, 1]) / 2 + t[:, 4] + 1e-3
-        patch_r = np.hypot(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]) / 2
+        x, y, r, tapes, patches = self._circles
+        dx, dy = x - cx, y - cy
+        d = np.hypot(dx, dy)
+        off = np.remainder(np.arctan2(dy, dx) - (th - math.pi), 2 * math.pi) - math.pi
+        widen = np.arcsin(np.minimum(1.0, r / np.maximum(d, 1e-9))) + 1e-3
+        keep = (d <= r) | ((off >= lo - widen) & (off <= hi + widen))
         return Clutter(
-            self.tapes[seen((t[:, 0] + t[:, 2]) / 2, (t[:, 1] + t[:, 3]) / 2, tape_r)],
-            self.patches[seen((p[:, 0] + p[:, 2]) / 2, (p[:, 1] + p[:, 3]) / 2, patch_r)],
-            self.wall[seen(w[:, 0], w[:, 1], w[:, 2])],
+            self.tapes[keep[:tapes]],
+            self.patches[keep[tapes : tapes + patches]],
+            self.wall[keep[tapes + patches :]],
             self.cast,
         )
 
