@@ -63,6 +63,7 @@ class _Latest:
         self.kept: dict[str, list[tuple[Any, Any, int]]] = {}  # topic -> [(channel, payload, log time)]
         self.status: dict[str, Any] = {}
         self.board: dict[str, Any] = {"values": {}, "types": {}}
+        self.pending: set[str] = set()  # topics whose present is to be sent again (`resend_later`)
 
     def remember(self, topic: str, channel: Any, payload: Any, stamp: int) -> None:
         with self.lock:
@@ -88,6 +89,17 @@ class _Latest:
                 self.board["tick"] = record["tick"]
                 self.kept[topic] = [(channel, None, stamp)]
 
+    def resend_later(self, topic: str) -> None:
+        """Send `topic`'s present once more with the run's next message: the SDK may call
+        `on_subscribe` before the new subscription takes messages, which loses what it sends."""
+        with self.lock:
+            self.pending.add(topic)
+
+    def take_pending(self) -> list[tuple[Any, Any, int]]:
+        with self.lock:
+            topics, self.pending = self.pending, set()
+        return [message for topic in sorted(topics) for message in self.for_subscriber(topic)]
+
     def for_subscriber(self, topic: str) -> list[tuple[Any, Any, int]]:
         with self.lock:
             kept = list(self.kept.get(topic, []))
@@ -106,6 +118,8 @@ class _Listener(ServerListener):
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         for target, payload, stamp in self.latest.for_subscriber(channel.topic):
             target.log(payload, log_time=stamp)
+        if channel.topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):  # full snapshots: a second copy is harmless
+            self.latest.resend_later(channel.topic)
 
 
 class LiveServer:
@@ -134,6 +148,8 @@ class LiveServer:
 
     def remember(self, topic: str, channel: Any, payload: Any, stamp: int) -> None:
         self.latest.remember(topic, channel, payload, stamp)
+        for target, resent, at in self.latest.take_pending():
+            target.log(resent, log_time=at)
         if topic == TOPIC_STATUS:
             self.server.broadcast_time(stamp)
 
