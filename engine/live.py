@@ -4,8 +4,9 @@ Foxglove, Lichtblick or the trace viewer's live mode watch it while it runs.
 Messages carry the run's clock (the simulated one in `sim`), which the server also broadcasts. A
 client that subscribes late is sent what it needs to draw the present at once: the tree, the robot
 profile, the arena, every node's current status, the whole blackboard, the run's events and the
-newest log lines. (The SDK logs these to every subscriber of the channel, so a client already
-subscribed may get them twice.)
+newest log lines; the status and blackboard snapshots go again with the run's next message, in
+case the first copy was lost. (The SDK logs these to every subscriber of the channel, so a client
+already subscribed may get them more than once.)
 """
 
 from __future__ import annotations
