@@ -91,12 +91,16 @@ class _Latest:
                 self.kept[topic] = [(channel, None, stamp)]
 
     def resend_later(self, topic: str) -> None:
-        """Send `topic`'s present once more with the run's next message: the SDK may call
-        `on_subscribe` before the new subscription takes messages, which loses what it sends."""
-        with self.lock:
-            self.pending.add(topic)
+        """Send `topic`'s present once more with the run's next message, if it is a full snapshot (the
+        status, the blackboard: a second copy is harmless): the SDK may call `on_subscribe` before the
+        new subscription takes messages, which loses what it sends."""
+        if topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):
+            with self.lock:
+                self.pending.add(topic)
 
     def take_pending(self) -> list[tuple[Any, Any, int]]:
+        if not self.pending:  # every message of a live run passes here: no lock when nothing waits
+            return []
         with self.lock:
             topics, self.pending = self.pending, set()
         return [message for topic in sorted(topics) for message in self.for_subscriber(topic)]
@@ -119,8 +123,7 @@ class _Listener(ServerListener):
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         for target, payload, stamp in self.latest.for_subscriber(channel.topic):
             target.log(payload, log_time=stamp)
-        if channel.topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):  # full snapshots: a second copy is harmless
-            self.latest.resend_later(channel.topic)
+        self.latest.resend_later(channel.topic)
 
 
 class LiveServer:

@@ -141,7 +141,7 @@ class CameraRenderer:
         wx = c * self.dx - s * self.dy
         wy = s * self.dx + c * self.dy
         if scene.light is not None:
-            k = self.clutter.in_view(cx, cy, th, self._bearings[0], self._bearings[1])
+            k = self.clutter.in_view(cx, cy, th, *self._bearings)
             height = np.float32(w.arena.wall_height)
             texture_pass(
                 rgb, depth, wx, wy, self.dz, cx, cy, cz, height, self.realism, k.tapes, k.patches, k.wall, self._stripe
