@@ -375,3 +375,28 @@ def test_a_tower_the_robot_released_does_not_pull_the_filter_off(filter_map):
         assert max(errors) < 0.05
     else:
         assert max(errors) > 0.05  # the failure the walls-only map avoids
+
+
+def test_a_global_reset_forgets_the_walls_mapped_from_the_pose_it_gives_up():
+    """Lost without knowing it, a robot maps walls where its wrong pose puts what it sees. Its
+    global reset starting from those walls localized the fallback 3.3-3.8 m off for the rest of the
+    round (kidnap seeds 2 and 7, traced); the reset drops them, and the sensors map the real ones again."""
+    from shelterbot.behaviours.leaves.access import robot_map
+    from shelterbot.behaviours.leaves.localization import ResetArgs, ResetLocalization
+    from shelterbot.engine.blackboard import Blackboard
+    from shelterbot.engine.context import Devices, RunContext
+
+    arena = room()
+    hal = make_sim_hal(arena, RSS, 0)
+    ctx = RunContext(Blackboard([]), hal.clock, RSS, Devices.of(hal.devices), prior_map=arena.prior())
+    rmap = robot_map(ctx)
+    phantom = np.array([(2.0 + 0.02 * k, 1.0) for k in range(20)])  # a wall the room does not have
+    assert rmap.add_points(phantom)
+    ctx.world.filter = ParticleFilter(rmap.walls_grid(), LocalizationParams(), np.random.default_rng(0))
+
+    ResetLocalization("reset", ResetArgs(around_estimate=True), ctx, {}).step()
+    assert rmap.segments  # a bump's re-spread round the estimate keeps them
+    ResetLocalization("reset", ResetArgs(), ctx, {}).step()
+    assert not rmap.segments
+    prior = OccupancyGrid.from_map(arena, include_hidden=False)
+    assert np.array_equal(ctx.world.filter.grid.occupied, prior.occupied)  # the filter weighs on the prior map

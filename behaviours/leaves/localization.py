@@ -122,7 +122,8 @@ class ResetArgs(LeafArgs):
 @register
 class ResetLocalization(Leaf):
     """The collision state's reset: by default the document's, particles spread uniformly over the
-    free space of the map; with around_estimate, part of them spread around the current estimate and
+    free space of the prior map, and the walls the robot mapped forgotten (they were placed by the
+    pose now in doubt); with around_estimate, part of them spread around the current estimate and
     the rest kept (a bump rarely means the robot is lost, and this keeps it localized). Succeeds."""
 
     kind = "ResetLocalization"
@@ -136,5 +137,16 @@ class ResetLocalization(Leaf):
             if self.args.around_estimate:
                 pf.respread(self.args.spread, self.args.spread, self.args.keep)
             else:
+                self._forget_mapped_walls(pf)
                 pf.reset_uniform()
         return Status.SUCCESS
+
+    def _forget_mapped_walls(self, pf) -> None:
+        rmap = self.ctx.world.robot_map
+        if rmap is None or not rmap.segments:
+            return
+        count = rmap.forget_walls()
+        pf.grid = rmap.walls_grid()
+        if self.ctx.trace is not None:
+            message = f"forgot {count} mapped wall(s): mapped from the pose the reset gives up"
+            self.ctx.trace.log(self.ctx.clock.now(), "warning", message, self.name)
