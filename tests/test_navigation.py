@@ -74,6 +74,53 @@ def test_a_strayed_robot_replans_and_still_arrives():
     assert math.hypot(hal.world.pose[0] - goal[0], hal.world.pose[1] - goal[1]) < 0.08
 
 
+def drive_time(path, limit_s=60.0):
+    """Follow `path` on an open floor: seconds taken, final state, final pose, and the farthest the
+    robot came from the path (its polyline)."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=4), start=Pose(x=0.5, y=0.5))
+    hal = make_sim_hal(arena, RSS, 0)
+    follower = PathFollower(path, FollowerParams(), Pid(2.0, 0, 0.1), Pid(0.8))
+    widest, state = 0.0, "timeout"
+    for tick in range(int(limit_s * 10)):
+        x, y, th = hal.world.pose
+        widest = max(widest, min(segment_distance((x, y), a, b) for a, b in itertools.pairwise(path)))
+        forward, turn, state = follower.command((x, y, th), 0.1)
+        if state != "running":
+            break
+        hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, RSS.drive.wheel_base, RSS.drive.wheel_radius))
+        hal.clock.sleep_until((tick + 1) * 0.1)
+    hal.devices["drive"].stop()
+    return hal.clock.now(), state, hal.world.pose, widest
+
+
+def segment_distance(p, a, b):
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    t = max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
+
+
+def test_a_path_bending_gently_is_driven_without_stopping_at_each_waypoint():
+    # 2.4 m in 12 legs of 0.2 m, each turning 0.1 rad: slowing for every waypoint took 21 s
+    points, heading, (x, y) = [(0.5, 0.5, 0.0)], 0.0, (0.5, 0.5)
+    for _ in range(12):
+        x, y = x + 0.2 * math.cos(heading), y + 0.2 * math.sin(heading)
+        points.append((x, y, 0.0))
+        heading += 0.1
+    seconds, state, pose, widest = drive_time(points)
+    assert state == "done"
+    assert math.hypot(pose[0] - x, pose[1] - y) < 0.08
+    assert seconds < 2.4 / 0.3 + 3.0  # at top speed but for the start and the stop at the end
+    assert widest < 0.03
+
+
+def test_a_sharp_corner_is_still_turned_on_the_spot():
+    corner = [(0.5, 0.5, 0.0), (2.0, 0.5, 0.0), (2.0, 2.0, 0.0)]
+    _, state, pose, widest = drive_time(corner)
+    assert state == "done"
+    assert math.hypot(pose[0] - 2.0, pose[1] - 2.0) < 0.08
+    assert widest < 0.05  # it stops at the corner rather than swinging wide of it
+
+
 def test_collision_recovery_frees_a_robot_driven_into_a_corner(tmp_path):
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=4, ymax=3), start=Pose(x=0.6, y=0.6, theta=-2.36))
     mission = tmp_path / "corner.yaml"

@@ -69,6 +69,22 @@ class PathFollower:
     deviations: list[float] = field(default_factory=list)
     _best: tuple[int, float, float] = (0, math.inf, math.inf)  # waypoint, nearest distance, smallest heading error
     _no_progress_s: float = 0.0
+    _run_on: list[float] = field(default_factory=list)  # per waypoint: path length on to the next stop
+
+    def __post_init__(self) -> None:
+        self._run_on = self._lengths_to_stops()
+
+    def _lengths_to_stops(self) -> list[float]:
+        """For each waypoint, the path length from it to the next waypoint where the robot must stop:
+        a corner sharper than turn_in_place (it turns there on the spot), or the path's end."""
+        n = len(self.path)
+        run_on = [0.0] * n
+        for i in range(n - 2, 0, -1):
+            (ax, ay, _), (bx, by, _), (cx, cy, _) = self.path[i - 1], self.path[i], self.path[i + 1]
+            corner = abs(wrap(math.atan2(cy - by, cx - bx) - math.atan2(by - ay, bx - ax)))
+            if corner <= self.params.turn_in_place:
+                run_on[i] = math.hypot(cx - bx, cy - by) + run_on[i + 1]
+        return run_on
 
     def off_path(self, pose: Pose) -> float:
         """Distance from the pose to the path segment being driven."""
@@ -114,7 +130,8 @@ class PathFollower:
         turn = max(-p.max_turn, min(p.max_turn, self.heading(error, dt)))
         if abs(error) > p.turn_in_place:
             return 0.0, turn, "running"
-        forward = min(p.max_speed, self.distance(dist, dt)) * math.cos(error)
+        # slow down for the next stop (a sharp corner or the end), not for each waypoint on the way
+        forward = min(p.max_speed, self.distance(dist + self._run_on[self.index], dt)) * math.cos(error)
         # something close ahead, and nearer than the waypoint: the way is blocked (a wall beyond the
         # waypoint is not in the way)
         if front_clearance < p.obstacle_stop and front_clearance + p.front_offset < dist and forward > 0:

@@ -42,7 +42,7 @@ subtrees:
                         children:
                           - ChooseBlockApproach
                           - PlanPath: {planner: rrt, avoid_blocks: true}
-                          - FollowPath: {max_speed: 0.3}
+                          - FollowPath: {max_speed: 0.4}
                           - TurnToGoal
                           - DetectBlocks
 
@@ -51,7 +51,7 @@ subtrees:
       Plan to the goal (RRT round the loose blocks seen) and follow the path, checking for a bump
       every tick; fails on a bump, a failed plan, or a path it cannot follow.
     params:
-      max_speed: {type: float, default: 0.3, min: 0.05, max: 0.5, unit: m/s, description: top forward speed}
+      max_speed: {type: float, default: 0.4, min: 0.05, max: 0.5, unit: m/s, description: top forward speed}
     tree:
       sequence:
         name: plan and follow
