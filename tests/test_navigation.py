@@ -113,6 +113,13 @@ def test_a_path_bending_gently_is_driven_without_stopping_at_each_waypoint():
     assert widest < 0.03
 
 
+def test_the_robot_brakes_for_the_end_of_a_path_instead_of_creeping_up_to_it():
+    seconds, state, pose, _ = drive_time([(0.5, 0.5, 0.0), (2.0, 0.5, 0.0)])
+    assert state == "done"
+    assert math.hypot(pose[0] - 2.0, pose[1] - 0.5) < 0.08
+    assert seconds <= 1.5 / 0.3 + 0.5  # the distance PID alone crept up to it: 5.9 s
+
+
 def test_a_sharp_corner_is_still_turned_on_the_spot():
     corner = [(0.5, 0.5, 0.0), (2.0, 0.5, 0.0), (2.0, 2.0, 0.0)]
     _, state, pose, widest = drive_time(corner)

@@ -54,6 +54,12 @@ class FollowerParams(BaseModel):
     obstacle_stop: float = Field(0.22, gt=0, description="m: a front sonar nearer than this stops forward motion")
     front_offset: float = Field(0.19, ge=0, description="m from the robot's centre to its front sonars")
     stuck_after_s: float = Field(6.0, gt=0, description="s without progress (nearer the waypoint or turned to it)")
+    braking: float = Field(
+        0.4,
+        gt=0,
+        description="deceleration for the next stop, beside the distance PID",
+        json_schema_extra={"unit": "m/s^2"},
+    )
 
 
 @dataclass
@@ -130,8 +136,11 @@ class PathFollower:
         turn = max(-p.max_turn, min(p.max_turn, self.heading(error, dt)))
         if abs(error) > p.turn_in_place:
             return 0.0, turn, "running"
-        # slow down for the next stop (a sharp corner or the end), not for each waypoint on the way
-        forward = min(p.max_speed, self.distance(dist + self._run_on[self.index], dt)) * math.cos(error)
+        # slow down for the next stop (a sharp corner or the end), not for each waypoint on the way:
+        # at a steady deceleration, and by the distance PID only for the last of it
+        to_stop = dist + self._run_on[self.index]
+        braking = math.sqrt(2.0 * p.braking * max(0.0, to_stop - p.waypoint_tolerance))
+        forward = min(p.max_speed, max(self.distance(to_stop, dt), braking)) * math.cos(error)
         # something close ahead, and nearer than the waypoint: the way is blocked (a wall beyond the
         # waypoint is not in the way)
         if front_clearance < p.obstacle_stop and front_clearance + p.front_offset < dist and forward > 0:
