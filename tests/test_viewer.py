@@ -213,7 +213,7 @@ def test_diff_behaviour_proves_a_refactor_that_reshaped_the_tree(run, tmp_path):
             "child: {subtree: plan and follow}",
             "child: {sequence: {name: plan and follow, memory: false, children: [{inverter: {child: DetectCollision}},"
             " {sequence: {children: [{PlanPath: {planner: rrt, avoid_blocks: true}},"
-            " {FollowPath: {max_speed: 0.3}}]}}]}}",
+            " {FollowPath: {max_speed: 0.4}}]}}]}}",
         )
     )
     trace = tmp_path / "inlined.mcap"
