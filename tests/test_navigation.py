@@ -12,6 +12,7 @@ from shelterbot.behaviours.leaves.access import robot_map
 from shelterbot.behaviours.leaves.places import TOWER_HALF_BARE_M, TOWER_HALF_M, cspace
 from shelterbot.behaviours.skills.block_memory import CONTACT, CONTACT_MEMORY_S, BlockMemory
 from shelterbot.behaviours.skills.control import FollowerParams, PathFollower, Pid, wheel_speeds
+from shelterbot.behaviours.skills.mapping import point_segment_distance
 from shelterbot.behaviours.skills.planning import CSpace, PlannerConfig, plan
 from shelterbot.engine.loader import load_mission
 from shelterbot.engine.runner import Engine
@@ -25,8 +26,9 @@ RSS = load_profile("rss2015")
 EXAMPLES = Path(__file__).parent.parent / "missions" / "examples"
 
 
-def follow(hal, path, shove_at=None, limit_s=60.0):
-    """Follow `path` on the true pose; returns the follower's final state and the follower."""
+def follow(hal, path, shove_at=None, limit_s=60.0, poses=None):
+    """Follow `path` on the true pose; returns the follower's final state and the follower. Each pose
+    the follower is given goes into `poses`, if given."""
     world = hal.world
     follower = PathFollower(path, FollowerParams(), Pid(2.0, 0, 0.1), Pid(0.8))
     d = RSS.drive
@@ -34,6 +36,8 @@ def follow(hal, path, shove_at=None, limit_s=60.0):
         if shove_at is not None and tick == shove_at:
             x, y, th = world.pose
             world.set_pose(x - 0.3 * math.sin(th), y + 0.3 * math.cos(th), th)  # pushed 0.3 m sideways
+        if poses is not None:
+            poses.append(world.pose)
         forward, turn, state = follower.command(world.pose, 0.1)
         if state != "running":
             hal.devices["drive"].stop()
@@ -79,24 +83,12 @@ def drive_time(path, limit_s=60.0):
     robot came from the path (its polyline)."""
     arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=5, ymax=4), start=Pose(x=0.5, y=0.5))
     hal = make_sim_hal(arena, RSS, 0)
-    follower = PathFollower(path, FollowerParams(), Pid(2.0, 0, 0.1), Pid(0.8))
-    widest, state = 0.0, "timeout"
-    for tick in range(int(limit_s * 10)):
-        x, y, th = hal.world.pose
-        widest = max(widest, min(segment_distance((x, y), a, b) for a, b in itertools.pairwise(path)))
-        forward, turn, state = follower.command((x, y, th), 0.1)
-        if state != "running":
-            break
-        hal.devices["drive"].set_velocity(*wheel_speeds(forward, turn, RSS.drive.wheel_base, RSS.drive.wheel_radius))
-        hal.clock.sleep_until((tick + 1) * 0.1)
+    poses = []
+    state, _ = follow(hal, path, limit_s=limit_s, poses=poses)
     hal.devices["drive"].stop()
+    legs = list(itertools.pairwise(path))
+    widest = max(min(point_segment_distance(pose[:2], a, b) for a, b in legs) for pose in poses)
     return hal.clock.now(), state, hal.world.pose, widest
-
-
-def segment_distance(p, a, b):
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    t = max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)))
-    return math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
 
 
 def test_a_path_bending_gently_is_driven_without_stopping_at_each_waypoint():

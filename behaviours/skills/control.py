@@ -64,8 +64,9 @@ class FollowerParams(BaseModel):
 
 @dataclass
 class PathFollower:
-    """PID on the heading to the next waypoint and on the distance to it; the document's strayed test
-    (more than 0.2 m from the path) says when to replan."""
+    """PID on the heading to the next waypoint; for speed, the faster of steady braking and the
+    distance PID on the distance to the next stop (a sharp corner or the end). The document's
+    strayed test (more than 0.2 m from the path) says when to replan."""
 
     path: list[Pose]
     params: FollowerParams
@@ -75,7 +76,7 @@ class PathFollower:
     deviations: list[float] = field(default_factory=list)
     _best: tuple[int, float, float] = (0, math.inf, math.inf)  # waypoint, nearest distance, smallest heading error
     _no_progress_s: float = 0.0
-    _run_on: list[float] = field(default_factory=list)  # per waypoint: path length on to the next stop
+    _run_on: list[float] = field(init=False, repr=False)  # per waypoint: path length on to the next stop
 
     def __post_init__(self) -> None:
         self._run_on = self._lengths_to_stops()

@@ -62,7 +62,8 @@ def fit_segments(
     return segments
 
 
-def _point_segment_distance(p, a, b) -> float:
+def point_segment_distance(p, a, b) -> float:
+    """Distance from point p to the segment a-b."""
     ax, ay, bx, by = a[0], a[1], b[0], b[1]
     dx, dy = bx - ax, by - ay
     t = 0.0 if dx == dy == 0 else max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / (dx * dx + dy * dy)))
@@ -140,7 +141,7 @@ class RobotMap:
         added = [
             s
             for s in fit_segments(points, tolerance)
-            if self.is_new(*s) and (keep_clear is None or _point_segment_distance(keep_clear[:2], *s) > keep_clear[2])
+            if self.is_new(*s) and (keep_clear is None or point_segment_distance(keep_clear[:2], *s) > keep_clear[2])
         ]
         if added:
             self.segments.extend(added)
