@@ -48,6 +48,7 @@ tree:
                           children:
                             - guard: {condition: not lost, child: MapUnknownObstacles}  # never from a wrong pose
                             - succeed
+      - subtree: hopper flipper
       - repeat:
           name: tasks
           child:

@@ -45,6 +45,7 @@ tree:
                     children:
                       - guard: {condition: not lost, child: MapUnknownObstacles}  # never map from a wrong pose
                       - succeed
+      - subtree: hopper flipper
       - repeat:
           name: tasks
           child:

@@ -36,6 +36,59 @@ def test_visual_servoing_picks_up_a_block_1_m_ahead_at_20_degrees():
     assert engine.board.get("flipper") == "B"  # changed side after the release
 
 
+DRIVE_ON_AFTER_A_BLOCK = """
+mission: drive on after a block
+robot: rss2015
+round: {duration_s: 60, deploy_before_end_s: 0}
+include: [shelterbot:shared/collect.yaml]
+blackboard:
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+tree:
+  parallel:
+    policy: selected
+    selected: [collect]
+    children:
+      - subtree: hopper flipper
+      - sequence:
+          name: collect
+          children:
+            - DetectBlocks
+            - MoveArm: {pose: ready, gripper: open}
+            - timeout: {seconds: 25, child: ApproachBlock}
+            - GraspBlock
+            - MoveArm: {pose: stow}
+            - Drive: {forward: 0.2, seconds: 4}
+"""
+
+
+def test_the_flipper_switches_while_the_robot_drives_on(tmp_path):
+    """The hopper's flipper, repeated beside the tasks, changes side its delay after the release,
+    once, while the robot already drives away (it used to stand still for the delay)."""
+    path = tmp_path / "drive_on.yaml"
+    path.write_text(DRIVE_ON_AFTER_A_BLOCK)
+    arena = room(blocks=[Block(x=2.0, y=1.5, colour="red")])
+    mission = load_mission(path)
+    hal = make_sim_hal(arena, mission.robot, 0)
+    hopper, switches = hal.devices["hopper"], []
+
+    def set_flipper(side, _set=hopper.set_flipper):
+        switches.append((hal.world.time, side, math.hypot(*hal.world.body.velocity)))
+        _set(side)
+
+    hopper.set_flipper = set_flipper
+    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior())
+    assert engine.run().outcome == "success"
+    assert hal.world.hopper.columns == [["red"], []]
+    released = engine.board.get("last_release_s")
+    assert [side for _, side, _ in switches] == ["B"]  # once, to the other column
+    when, _, speed = switches[0]
+    assert when == pytest.approx(released + 2.0, abs=0.15)
+    assert speed > 0.1  # driving on, not waiting for it
+
+
 def test_the_grasp_sequence_fails_with_nothing_in_the_jaws(tmp_path):
     mission = tmp_path / "grasp.yaml"
     mission.write_text(

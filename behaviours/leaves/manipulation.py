@@ -243,22 +243,25 @@ class FlipperArgs(LeafArgs):
 
 @register
 class SwitchFlipper(Leaf):
-    """The document's flipper rule: a set delay after each release, change to the other column
-    (A: right, B: left). Runs for the delay, then succeeds."""
+    """The document's flipper rule: `delay` after a release it has not switched for, change to the
+    other column (A: right, B: left), then succeed; runs until then. Repeated beside the tasks, it
+    is the hopper's servo code: the robot drives on while the block settles."""
 
     kind = "SwitchFlipper"
     Args = FlipperArgs
-    reads = {"flipper": "str", "last_release_s": "float"}
-    writes = {"flipper": "str"}
+    reads = {"flipper": "str", "last_release_s": "float", "flipper_switched_s": "float"}
+    writes = {"flipper": "str", "flipper_switched_s": "float"}
     capabilities = frozenset({"hopper"})
     category = "manipulation"
 
     def step(self) -> Status:
-        if self.ctx.clock.now() - self.read("last_release_s") < self.args.delay:
+        released = self.read("last_release_s")
+        if released <= self.read("flipper_switched_s") or self.ctx.clock.now() - released < self.args.delay:
             return Status.RUNNING
         side = "B" if self.read("flipper") == "A" else "A"
         need(self.ctx.devices.hopper, "hopper").set_flipper(side)
         self.write("flipper", side)
+        self.write("flipper_switched_s", released)
         return Status.SUCCESS
 
 

@@ -14,6 +14,7 @@ blackboard:
   column_counts: {type: list, default: [0, 0], carry: true}
   flipper: {type: str, default: A, carry: true}
   last_release_s: {type: float, default: -100.0}
+  flipper_switched_s: {type: float, default: -100.0}
 
 tree:
   sequence:

@@ -52,6 +52,7 @@ tree:
       - repeat:
           name: localization
           child: {Localize: {particles: 800}}
+      - subtree: hopper flipper
       - repeat:
           name: tasks
           child:

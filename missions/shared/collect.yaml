@@ -8,14 +8,15 @@ include: [common.yaml]
 blackboard:
   column_counts: {type: list, default: [0, 0], carry: true}
   flipper: {type: str, default: A, carry: true}
-  last_release_s: {type: float, default: -100.0}
+  last_release_s: {type: float, default: -100.0, carry: true}
+  flipper_switched_s: {type: float, default: -100.0, carry: true, description: the release the flipper last switched for}
 
 subtrees:
   block collection:
     description: >-
       The document's Block Collection: (a far block: first drive with the planner to face it from
       a short way off), align with the block in view, creep up until the gripper's switch closes,
-      grasp, drop it into the hopper, switch the flipper after a delay.
+      grasp, drop it into the hopper (`hopper flipper`, beside the tasks, switches the flipper).
     tree:
       sequence:
         name: block collection
@@ -29,7 +30,15 @@ subtrees:
           # logged as soon as the block is in: the sixth hands over to construction during the stow
           - log: "{blocks_stored} block(s) stored, columns {column_counts}"
           - MoveArm: {pose: stow}
-          - SwitchFlipper: {delay: 2.0}
+
+  hopper flipper:
+    description: >-
+      The hopper's servo code, run beside the tasks: a set delay after each release, switch the
+      flipper to the other column, while the robot drives on to the next block.
+    tree:
+      repeat:
+        name: hopper flipper
+        child: {SwitchFlipper: {delay: 2.0}}
 
   fetch a block seen before:
     description: >-
