@@ -52,7 +52,7 @@ subtrees:
                     - sequence:
                         children:
                           - PlanPath: {planner: rrt, avoid_blocks: true}
-                          - FollowPath: {max_speed: 0.25}
+                          - FollowPath: {max_speed: 0.4}
                           - TurnToGoal
               recover:
                 subtree: collision state
