@@ -7,11 +7,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from .profiles import CameraSpec, SonarMount
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True)

@@ -141,13 +141,13 @@ def test_on_a_wall_clock_every_leaf_of_a_tick_gets_the_same_camera_frame():
 
 
 def test_checking_a_mission_imports_no_compiler_and_no_scientific_stack():
-    """`validate` loads every leaf module: none may import numba, scipy, filterpy, OMPL, matplotlib,
-    shapely or foxglove at import time (kernels, solvers and trace types load on first use), so the
-    command starts fast."""
+    """`validate` loads every leaf module: none may import numpy, OpenCV, numba, scipy, filterpy,
+    OMPL, matplotlib, shapely or foxglove at import time (the numeric skills, kernels, solvers and
+    trace types load on first use), so the command starts fast."""
     import subprocess
     import sys
 
-    heavy = ("numba", "scipy", "filterpy", "ompl", "matplotlib", "shapely", "foxglove")
+    heavy = ("numpy", "cv2", "numba", "scipy", "filterpy", "ompl", "matplotlib", "shapely", "foxglove")
     code = (
         "import sys; from shelterbot.engine.loader import load_mission; "
         f"load_mission({str(ROOT / 'missions' / 'primary.yaml')!r}); "

@@ -127,3 +127,23 @@ def test_a_serial_run_without_a_camera_is_told_to_give_one():
     text = str(refused.value)
     assert "needs the camera device" in text and "--camera" in text
     check_devices(mission, board | {"camera"}, "serial:/dev/ttyACM0")  # a full board is accepted
+
+
+def test_a_call_builds_only_the_command_it_names():
+    """typer builds every command's parser on each call: the entry point narrows the app to the
+    command (or the group and its command) that the call names, runs it as before, and keeps every
+    command for a name it does not know (click's own error) and for the bare app (the full help)."""
+    import typer
+
+    from shelterbot.tools.cli import _app_for
+
+    argv = ["validate", str(PATROL)]
+    assert list(typer.main.get_command(_app_for(argv, app)).commands) == ["validate"]
+    assert runner.invoke(_app_for(argv, app), argv).exit_code == 0
+    nested = typer.main.get_command(_app_for(["trace", "info", "run.mcap"], app))
+    assert list(nested.commands) == ["trace"] and list(nested.commands["trace"].commands) == ["info"]
+    everything = set(typer.main.get_command(app).commands)
+    assert len(everything) > 10 and "validate" in everything and "trace" in everything
+    assert set(typer.main.get_command(_app_for(["nosuch"], app)).commands) == everything
+    assert set(typer.main.get_command(_app_for(["--help"], app)).commands) == everything
+    assert set(typer.main.get_command(app).commands) == everything  # the app itself is left whole

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import sys
 
 import typer
@@ -23,10 +24,39 @@ app.add_typer(trace_app, name="trace")
 cli_maps.register(app)
 
 
+@app.callback()
+def _root() -> None:
+    """The app stays a group of commands even when `_app_for` keeps only one."""
+
+
+def _command_name(info: typer.models.CommandInfo) -> str:
+    return info.name or typer.main.get_command_name(info.callback.__name__)
+
+
+def _app_for(argv: list[str], whole: typer.Typer) -> typer.Typer:
+    """A copy of `whole` holding only the command or group (and its command) that `argv` names:
+    typer builds every registered command's parser on each call (0.1-0.2 s here). A name it does not
+    know, or none, keeps them all, for the full help and click's own error."""
+    names = [a for a in argv if not a.startswith("-")]
+    if not names:
+        return whole
+    commands = [c for c in whole.registered_commands if _command_name(c) == names[0]]
+    groups = [g for g in whole.registered_groups if g.name == names[0]]
+    if not commands and not groups:
+        return whole
+    narrowed = copy.copy(whole)
+    narrowed.registered_commands, narrowed.registered_groups = commands, groups
+    if groups and len(names) > 1:
+        group = copy.copy(groups[0])
+        group.typer_instance = _app_for(names[1:], groups[0].typer_instance)
+        narrowed.registered_groups = [group]
+    return narrowed
+
+
 def main() -> None:
     """Run the command line: exit 2 with located errors for bad input, 3 with a crash report for a bug."""
     try:
-        app()
+        _app_for(sys.argv[1:], app)()
     except UserError as exc:
         print(format_diagnostics(exc.diagnostics), file=sys.stderr)
         sys.exit(2)

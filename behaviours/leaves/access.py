@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ...engine.registry import RunContext
-from ...maps.grid import OccupancyGrid
 from ..skills.block_memory import BlockMemory
 from ..skills.exploration_log import ExplorationLog
-from ..skills.mapping import RobotMap
+
+if TYPE_CHECKING:
+    from ..skills.mapping import RobotMap
 
 
 def robot_profile(ctx: RunContext):
@@ -20,6 +23,9 @@ def robot_profile(ctx: RunContext):
 def robot_map(ctx: RunContext) -> RobotMap:
     """The robot's own map: the prior map, grown by what mapping adds."""
     if ctx.world.robot_map is None:
+        from ...maps.grid import OccupancyGrid
+        from ..skills.mapping import RobotMap
+
         if ctx.prior_map is None:
             raise RuntimeError("this run has no prior map (give the HAL a map)")
         ctx.world.robot_map = RobotMap(OccupancyGrid.from_map(ctx.prior_map, include_hidden=False))

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from ...engine.registry import Leaf, LeafArgs, RunContext, Status, arg, register
-from ..skills.planning import (
-    CSpace,
-    in_mask,
-)
 from .access import block_memory, robot_profile
 from .places import cspace, near_a_tower, reachable, tower_places
+
+if TYPE_CHECKING:
+    from ..skills.planning import CSpace
 
 
 def block_in_world(ctx: RunContext, pose, bearing: float, distance: float) -> tuple[float, float]:
@@ -65,6 +65,8 @@ def facing_pose(ctx: RunContext, pose, bx: float, by: float, standoff: float, ma
     with a clear way in if there is one, else any for a gripper robot (its jaws reach past the
     planner's margin) and none for a channel robot (its base must pass over the block); None when
     there is none."""
+    from ..skills.planning import in_mask
+
     space = cspace(ctx)
     mask = reachable(ctx, pose) if mask is None else mask
     poses = []

@@ -7,7 +7,6 @@ import math
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.block_memory import CONTACT
 from ..skills.control import StallDetector
-from ..skills.sensing import wheel_travel
 from .access import block_memory, robot_profile
 from .driving import drive, driving, stop
 from .places import cspace
@@ -25,6 +24,8 @@ class DetectCollision(Leaf):
     category = "control"
 
     def step(self) -> Status:
+        from ..skills.sensing import wheel_travel
+
         ctx = self.ctx
         bump = ctx.read("bumpers")
         enc = ctx.read("encoders")

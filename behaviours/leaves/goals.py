@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ...maps.model import BLOCK_SIZE_M
-from ..skills.planning import (
-    CSpace,
-    deploy_stops,
-    exploration_goal,
-    in_mask,
-    stop_clear_of,
-)
 from .access import block_memory, exploration_log, robot_map, robot_profile
 from .places import cspace, footprint_cspace, reachable, site
+
+if TYPE_CHECKING:
+    from ..skills.planning import CSpace
 
 
 @register
@@ -28,6 +25,8 @@ class ChooseExplorationGoal(Leaf):
     category = "planning"
 
     def step(self) -> Status:
+        from ..skills.planning import exploration_goal
+
         pose = self.read("pose")
         here = (pose[0], pose[1]) if pose else (self.ctx.prior_map.start.x, self.ctx.prior_map.start.y)
         log = exploration_log(self.ctx)
@@ -67,6 +66,8 @@ class StopClearOfBlocks(Leaf):
     category = "planning"
 
     def step(self) -> Status:
+        from ..skills.planning import stop_clear_of
+
         goal = self.read("goal")
         if goal is None:
             return Status.FAILURE
@@ -88,6 +89,8 @@ class ChooseSite(Leaf):
     category = "planning"
 
     def step(self) -> Status:
+        from ..skills.planning import deploy_stops, in_mask, stop_clear_of
+
         space = cspace(self.ctx)
         x, y = site(self.ctx)
         pose = self.read("pose") or [x, y, 0.0]
@@ -136,6 +139,8 @@ class ChooseSite(Leaf):
         heading, shifted sideways, whichever side is free. Turning near a tower would sweep the hopper
         into it, hence the straight reverse; it is checked against the walls only (it passes the
         tower by a few centimetres, which the planner's margin would refuse)."""
+        from ..skills.planning import in_mask
+
         x, y, h = last
         c, s = math.cos(h), math.sin(h)
         walls = footprint_cspace(self.ctx, robot_map(self.ctx).walls_grid())

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
-from ..skills.localization import LocalizationParams, ParticleFilter
-from ..skills.sensing import observation_beams, wheel_travel
+from ..skills.settings import LocalizationParams
 from .access import robot_map, robot_profile
+
+if TYPE_CHECKING:
+    from ..skills.localization import ParticleFilter
 
 LocalizeArgs = skill_args(
     "LocalizeArgs",
@@ -46,6 +48,8 @@ class Localize(Leaf):
         ctx = self.ctx
         pf = ctx.world.filter
         if pf is None:
+            from ..skills.localization import ParticleFilter
+
             a = self.args
             pf = ParticleFilter(robot_map(ctx).walls_grid(), self._skill_params, ctx.rng)
             start = ctx.prior_map.start
@@ -61,6 +65,8 @@ class Localize(Leaf):
         return pf
 
     def step(self) -> Status:
+        from ..skills.sensing import observation_beams, wheel_travel
+
         ctx = self.ctx
         profile = robot_profile(ctx)
         pf = self.filter()

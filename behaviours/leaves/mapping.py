@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.depth_fiducials import extract_fiducials
 from .access import robot_map, robot_profile
 
 
@@ -36,6 +33,10 @@ class MapUnknownObstacles(Leaf):
     def step(self) -> Status:
         if not self.read("unmapped_obstacle") or not self._settled():
             return Status.FAILURE
+        import numpy as np
+
+        from ..skills.depth_fiducials import extract_fiducials
+
         frame = self.ctx.world.depth_frame or self.ctx.read("camera")
         pose = self.read("pose")
         if frame is None or frame.depth is None or pose is None:

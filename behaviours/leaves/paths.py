@@ -6,13 +6,7 @@ import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register, skill_args
 from ..skills.control import FollowerParams, PathFollower, Pid
-from ..skills.planning import (
-    PlannerConfig,
-    in_mask,
-    nearest_valid,
-    plan,
-    reachable_cells,
-)
+from ..skills.settings import PlannerConfig
 from .access import robot_map, robot_profile
 from .driving import drive, stop
 from .places import cspace, cspace_with_blocks, footprint_cspace
@@ -40,6 +34,8 @@ class PlanPath(Leaf):
         pose, goal = self.read("pose"), self.read("goal")
         if pose is None or goal is None:
             return Status.FAILURE
+        from ..skills.planning import plan
+
         config = self.args.skill_params()
         seed = int(self.ctx.rng.integers(1 << 30))
         result = None
@@ -76,6 +72,8 @@ class PlanPath(Leaf):
         """When the grid search finds the goal out of reach but the prior map (with the towers) has
         a way, the walls the robot mapped close it, and one mapped from a wrong pose is not there:
         forget them all (the real ones are seen and mapped again). Whether it forgot any."""
+        from ..skills.planning import in_mask, nearest_valid, reachable_cells
+
         rmap = robot_map(self.ctx)
         if "not reachable" not in reason or not rmap.segments:
             return False

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from ...engine.registry import RunContext
-from ..skills.planning import (
-    CSpace,
-    construction_site,
-    reachable_cells,
-    robot_cspace,
-)
 from .access import block_memory, robot_map, robot_profile
+
+if TYPE_CHECKING:
+    from ..skills.planning import CSpace
 
 TOWER_HALF_M = 0.09  # a released 3x2 tower's half-width, and a little (as the robot's map draws it)
 
@@ -21,6 +19,8 @@ TOWER_HALF_BARE_M = 0.056  # and as it stands: two 5 cm columns side by side
 
 def site(ctx: RunContext) -> tuple[float, float]:
     """The construction site: the map's, or the roomiest free point of the robot's map."""
+    from ..skills.planning import construction_site
+
     return construction_site(cspace(ctx), [(s.x, s.y) for s in ctx.prior_map.sites])
 
 
@@ -71,6 +71,8 @@ def range_to_towers(
 
 def footprint_cspace(ctx: RunContext, grid) -> CSpace:
     """The C-space of `grid` for this robot: its square base and the hopper behind it."""
+    from ..skills.planning import robot_cspace
+
     return robot_cspace(grid, robot_profile(ctx))
 
 
@@ -101,4 +103,6 @@ def cspace_with_blocks(
 
 def reachable(ctx: RunContext, pose) -> object:
     """The cells the planner can drive to from `pose` in the robot's map (2 cm grid)."""
+    from ..skills.planning import reachable_cells
+
     return reachable_cells(cspace(ctx), tuple(pose))

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.control import Pid
 from .access import robot_map, robot_profile
@@ -112,6 +110,8 @@ class FollowWallMapped(FollowWall):
             return None
         x, y, th = pose
         half = robot_profile(self.ctx).footprint_side / 2
+        import numpy as np
+
         c, s = math.cos(th), math.sin(th)
         side = np.linspace(-half, half, 9)  # 5 cm apart: a tower is 10 cm wide
         return float(robot_map(self.ctx).grid.cast(x + half * c - side * s, y + half * s + side * c, th, 2.0).min())
@@ -138,6 +138,8 @@ class FollowWallMapped(FollowWall):
         pose = self.read("pose")
         if pose is None:
             return False
+        import numpy as np
+
         x, y, th = pose
         return self._touches_a_tower(x, y, th + sign * np.linspace(0.0, 0.6, 7), TOWER_HALF_M + 0.02)
 
@@ -157,6 +159,8 @@ class FollowWallMapped(FollowWall):
         towers = self.ctx.world.released_towers
         if not towers:
             return False
+        import numpy as np
+
         outline = cspace(self.ctx).without_margin().outline
         for a in headings:
             c, s = math.cos(a), math.sin(a)

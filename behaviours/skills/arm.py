@@ -15,8 +15,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ...hal.profiles import ArmSpec
 
 
@@ -46,6 +44,8 @@ def _interp(table: list[tuple[float, float]], angle: float) -> float | None:
     pulses, angles = zip(*pairs, strict=True)
     if not angles[0] - 1e-9 <= angle <= angles[-1] + 1e-9:
         return None
+    import numpy as np  # on first use: checking a mission loads this module, and needs no numpy
+
     return float(np.interp(angle, angles, pulses))
 
 

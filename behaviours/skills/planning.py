@@ -12,10 +12,8 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from ...common.lazy_jit import lazy_njit
 from ...hal.profiles import RobotProfile
@@ -32,26 +30,9 @@ from ...maps.cspace import (  # noqa: F401  (re-exported: the planning skills' C
 )
 from ...maps.escape import escape_pose
 from ...maps.joined import may_join
+from .settings import PlannerConfig
 
 Pose = tuple[float, float, float]
-
-
-class PlannerConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    algorithm: Literal["rrt", "rrtconnect", "rrtstar", "bfs"] = Field("rrt", description="the planner")
-    time_budget_s: float = Field(
-        0.5,
-        gt=0,
-        description="OMPL's time to solve (a backstop: it stops at five times this)",
-        json_schema_extra={"unit": "s"},
-    )
-    iterations: int = Field(20000, ge=1, description="OMPL planner iterations (counted, so plans repeat)")
-    goal_tolerance_m: float = Field(0.05, gt=0)
-    check_step_m: float = Field(0.025, gt=0, description="OMPL's motion checking step; under the C-space margin")
-    simplify: bool = True
-    bfs_resolution_m: float = Field(0.02, gt=0)
-    fallback_bfs: bool = Field(True, description="fall back to BFS when RRT fails, times out or OMPL is missing")
 
 
 @dataclass(frozen=True)
