@@ -89,6 +89,56 @@ def test_the_flipper_switches_while_the_robot_drives_on(tmp_path):
     assert speed > 0.1  # driving on, not waiting for it
 
 
+FULL_HOPPER = """
+mission: full hopper
+robot: rss2015
+round: {duration_s: 20, deploy_before_end_s: 0}
+params:
+  blocks_per_tower: {type: int, default: 6}
+  rest_after_failure_s: {type: float, default: 12.0}
+include: [shelterbot:shared/tasks.yaml]
+blackboard:
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  collect_after_s: {type: float, default: 0.0}
+tree:
+  parallel:
+    policy: selected
+    selected: [tasks]
+    children:
+      - repeat: {child: {Localize: {particles: 300}}}
+      - sequence:
+          name: tasks
+          children:
+            - set: {blocks_stored: 6}  # full, and construction did not take it (lost, say)
+            - repeat:
+                child:
+                  selector:
+                    children:
+                      - subtree: collect
+                      - subtree: fetch
+                      - Drive: {seconds: 0.1}
+"""
+
+
+def test_a_robot_with_a_full_hopper_collects_no_more_blocks(tmp_path):
+    """Six stored and construction not under way (the fallback, lost, waits to release): a seventh
+    block in view is left where it lies, and remembered for later. It used to be collected and fall
+    out of its full column (block-at-start arena 1007: 8 counted, a tower of 3)."""
+    path = tmp_path / "full.yaml"
+    path.write_text(FULL_HOPPER)
+    arena = room(sites=[Site(x=4.2, y=0.6)], blocks=[Block(x=1.8, y=1.5, colour="red")])
+    result, engine, world = run(load_mission(path), arena)
+    assert result.outcome == "round_end"
+    assert engine.board.get("blocks_stored") == 6 and world.held is None
+    red = [b for b in world.blocks.values() if b.colour == "red"]
+    assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.8, 1.5)) < 0.02
+    remembered = engine.ctx.world.blocks.blocks if engine.ctx.world.blocks is not None else []
+    assert any(math.dist((b.x, b.y), (1.8, 1.5)) < 0.1 for b in remembered)
+
+
 def test_the_grasp_sequence_fails_with_nothing_in_the_jaws(tmp_path):
     mission = tmp_path / "grasp.yaml"
     mission.write_text(

@@ -18,14 +18,15 @@ subtrees:
 
   collect:
     description: >-
-      Collect a block in view (not one at a tower, not one given up twice); after a failure, rest it
-      and do something else for `rest_after_failure_s`.
+      Collect a block in view (not one at a tower, not one given up twice) while the hopper has room;
+      after a failure, rest it and do something else for `rest_after_failure_s`.
     tree:
       sequence:
         name: collect
         children:
           - condition: not deploy_due and round_elapsed_s >= collect_after_s
-          - DetectBlocks
+          - DetectBlocks  # remembered for later even with the hopper full
+          - condition: blocks_stored < params.blocks_per_tower  # full: a block more falls out of its column
           - BlockAwayFromSite  # not the tower already standing at the site
           - BlockNotGivenUp  # failed twice already: find another
           - selector:
@@ -41,10 +42,10 @@ subtrees:
                       - fail
 
   fetch:
-    description: While localized, fetch a block seen before and left (the block memory).
+    description: While localized and with room in the hopper, fetch a block seen before and left (the block memory).
     tree:
       sequence:
         name: fetch
         children:
-          - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s
+          - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s and blocks_stored < params.blocks_per_tower
           - subtree: fetch a block seen before
