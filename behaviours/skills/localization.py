@@ -107,6 +107,9 @@ def _systematic(weights: np.ndarray, rng: np.random.Generator | None) -> np.ndar
     return np.minimum(index, n - 1).astype(np.int32)  # a rounding short of 1 in the sum stays on the last
 
 
+_CONE_EDGES = np.array([0.0, -1.0, 1.0])  # a cone's centre and edges, in spreads
+
+
 def _wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
@@ -228,12 +231,12 @@ class ParticleFilter:
         c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
         ox = particles[:, 0:1] + c * beams.x - s * beams.y
         oy = particles[:, 1:2] + s * beams.x + c * beams.y
-        best = None
-        for k in (0.0, -1.0, 1.0) if beams.spread.any() else (0.0,):
-            ang = particles[:, 2:3] + beams.angle + k * beams.spread
-            miss = self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang))
-            best = miss if best is None else np.minimum(best, miss)
-        return best
+        if not beams.spread.any():
+            ang = particles[:, 2:3] + beams.angle
+            return self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang))
+        edges = (_CONE_EDGES[:, None] * beams.spread)[:, None, :]  # centre and both edges, looked up in one call
+        ang = particles[:, 2:3] + beams.angle + edges
+        return self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang)).min(axis=0)
 
     def _expected(self, particles: np.ndarray, beams: Beams, beyond: float | None = None) -> np.ndarray:
         """Expected ranges, ray-cast in the robot's map; a cone's is the nearest of its centre and
@@ -246,12 +249,18 @@ class ParticleFilter:
         reach = np.full(len(beams), float(beams.max_range.max()))
         if beyond is not None:
             reach = np.minimum(reach, beams.range + beyond)
-        ranges = self.grid.cast(ox, oy, heading, reach)
         cone = np.nonzero(beams.spread > 0)[0]
-        if cone.size:
-            for k in (-1.0, 1.0):
-                edge = self.grid.cast(ox[:, cone], oy[:, cone], heading[:, cone] + k * beams.spread[cone], reach[cone])
-                ranges[:, cone] = np.minimum(ranges[:, cone], edge)
+        if not cone.size:
+            return self.grid.cast(ox, oy, heading, reach)
+        n, edge = len(beams), beams.spread[cone]  # the centres, then both edges of the cones, in one cast
+        rays = self.grid.cast(
+            np.concatenate([ox, ox[:, cone], ox[:, cone]], axis=1),
+            np.concatenate([oy, oy[:, cone], oy[:, cone]], axis=1),
+            np.concatenate([heading, heading[:, cone] - edge, heading[:, cone] + edge], axis=1),
+            np.concatenate([reach, reach[cone], reach[cone]]),
+        )
+        ranges = rays[:, :n]
+        ranges[:, cone] = np.minimum(np.minimum(ranges[:, cone], rays[:, n : n + cone.size]), rays[:, n + cone.size :])
         return ranges
 
     def log_likelihood(self, particles: np.ndarray, beams: Beams) -> np.ndarray:
