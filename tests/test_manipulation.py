@@ -102,6 +102,7 @@ blackboard:
   lost: {type: bool}
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
+  collect_after_s: {type: float, default: 0.0}
 tree:
   parallel:
     policy: selected
@@ -136,27 +137,6 @@ def test_a_robot_with_a_full_hopper_collects_no_more_blocks(tmp_path):
     assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.8, 1.5)) < 0.02
     remembered = engine.ctx.world.blocks.blocks if engine.ctx.world.blocks is not None else []
     assert any(math.dist((b.x, b.y), (1.8, 1.5)) < 0.1 for b in remembered)
-
-
-def test_a_failed_collection_rests_that_block_only(tmp_path):
-    """The block whose collection just failed is left alone for rest_after_failure_s; another block
-    in view is collected at once. All collection used to rest, and the robot, not seeing blocks
-    meanwhile, drove into them (classic arena 1064: 8 rests and 17 bumps by 174 s)."""
-    path = tmp_path / "rest.yaml"
-    path.write_text(
-        FULL_HOPPER.replace("default: 12.0}", "default: 60.0}").replace(
-            "- set: {blocks_stored: 6}  # full, and construction did not take it (lost, say)",
-            "- DetectBlocks  # the red one, nearest\n            - GiveUpBlock  # its collection failed, just now",
-        )
-    )
-    arena = room(
-        sites=[Site(x=4.2, y=0.6)], blocks=[Block(x=1.8, y=1.5, colour="red"), Block(x=1.9, y=1.85, colour="blue")]
-    )
-    result, _, world = run(load_mission(path), arena)
-    assert result.outcome == "round_end"
-    assert [c for column in world.hopper.columns for c in column] == ["blue"]
-    red = [b for b in world.blocks.values() if b.colour == "red"]
-    assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.8, 1.5)) < 0.05
 
 
 def test_the_grasp_sequence_fails_with_nothing_in_the_jaws(tmp_path):

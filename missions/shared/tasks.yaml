@@ -1,7 +1,7 @@
 # The task branches the primary and fallback missions share: whatever moves the robot, it keeps a
 # standing tower safe at deploy time, collects the blocks it sees and fetches those it saw before.
 # The including mission declares `blocks_per_tower` and `rest_after_failure_s` under params and
-# `lost` on its blackboard.
+# `collect_after_s` and `lost` on its blackboard.
 description: The task branches shared by the primary and fallback missions.
 
 include: [collect.yaml]
@@ -19,16 +19,16 @@ subtrees:
   collect:
     description: >-
       Collect a block in view (not one at a tower, not one given up twice) while the hopper has room;
-      after a failure, leave that block alone for `rest_after_failure_s` (others are collected).
+      after a failure, rest it and do something else for `rest_after_failure_s`.
     tree:
       sequence:
         name: collect
         children:
-          - condition: not deploy_due
-          - DetectBlocks  # remembered for later (routed round) even with the hopper full
+          - condition: not deploy_due and round_elapsed_s >= collect_after_s
+          - DetectBlocks  # remembered for later even with the hopper full
           - condition: blocks_stored < params.blocks_per_tower  # full: a block more falls out of its column
           - BlockAwayFromSite  # not the tower already standing at the site
-          - BlockNotGivenUp: {rest: "${params.rest_after_failure_s}"}  # failed just now, or twice: find another
+          - BlockNotGivenUp  # failed twice already: find another
           - selector:
               memory: true  # a collection once started finishes, or gives up
               children:
@@ -37,6 +37,7 @@ subtrees:
                     name: give this block a rest
                     children:
                       - GiveUpBlock
+                      - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                       - MoveArm: {pose: stow}
                       - fail
 
@@ -46,5 +47,5 @@ subtrees:
       sequence:
         name: fetch
         children:
-          - condition: not lost and not deploy_due and blocks_stored < params.blocks_per_tower
+          - condition: not lost and not deploy_due and round_elapsed_s >= collect_after_s and blocks_stored < params.blocks_per_tower
           - subtree: fetch a block seen before
