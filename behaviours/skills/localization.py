@@ -231,11 +231,8 @@ class ParticleFilter:
         c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
         ox = particles[:, 0:1] + c * beams.x - s * beams.y
         oy = particles[:, 1:2] + s * beams.x + c * beams.y
-        if not beams.spread.any():
-            ang = particles[:, 2:3] + beams.angle
-            return self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang))
-        edges = (_CONE_EDGES[:, None] * beams.spread)[:, None, :]  # centre and both edges, looked up in one call
-        ang = particles[:, 2:3] + beams.angle + edges
+        ks = _CONE_EDGES if beams.spread.any() else _CONE_EDGES[:1]  # centre and both edges, in one lookup
+        ang = particles[:, 2:3] + beams.angle + (ks[:, None] * beams.spread)[:, None, :]
         return self.grid.clearance(ox + beams.range * np.cos(ang), oy + beams.range * np.sin(ang)).min(axis=0)
 
     def _expected(self, particles: np.ndarray, beams: Beams, beyond: float | None = None) -> np.ndarray:
