@@ -4,8 +4,8 @@ Foxglove, Lichtblick or the trace viewer's live mode watch it while it runs.
 Messages carry the run's clock (the simulated one in `sim`), which the server also broadcasts. A
 client that subscribes late is sent what it needs to draw the present at once: the tree, the robot
 profile, the arena, every node's current status, the whole blackboard, the run's events and the
-newest log lines; the status and blackboard snapshots go again with the run's next message, in
-case the first copy was lost. (The SDK logs these to every subscriber of the channel, so a client
+newest log lines; the status and blackboard snapshots go again with the run's messages for a
+second after, in case the first copies were lost. (The SDK logs these to every subscriber of the channel, so a client
 already subscribed may get them more than once.)
 """
 
@@ -25,6 +25,7 @@ from .trace_read import TOPIC_BLACKBOARD, TOPIC_EVENTS, TOPIC_LOG, TOPIC_STATUS,
 
 DEFAULT_PORT = 8765
 DRAIN_S = 0.25
+RESEND_FOR_S, RESEND_EVERY_S = 1.0, 0.1  # after a subscription, send its snapshot again this long, this often
 _FIRST_AND_LAST = (TOPIC_TREE, "/robot/profile", "/sim/scene")  # the scene's first message is the arena
 _RECENT = {TOPIC_EVENTS: 1000, TOPIC_LOG: 200}  # the newest so many of these
 
@@ -64,7 +65,7 @@ class _Latest:
         self.kept: dict[str, list[tuple[Any, Any, int]]] = {}  # topic -> [(channel, payload, log time)]
         self.status: dict[str, Any] = {}
         self.board: dict[str, Any] = {"values": {}, "types": {}}
-        self.pending: set[str] = set()  # topics whose present is to be sent again (`resend_later`)
+        self.pending: dict[str, tuple[float, float]] = {}  # topic -> (resend until, next resend), `resend_later`
 
     def remember(self, topic: str, channel: Any, payload: Any, stamp: int) -> None:
         with self.lock:
@@ -91,19 +92,27 @@ class _Latest:
                 self.kept[topic] = [(channel, None, stamp)]
 
     def resend_later(self, topic: str) -> None:
-        """Send `topic`'s present once more with the run's next message, if it is a full snapshot (the
-        status, the blackboard: a second copy is harmless): the SDK may call `on_subscribe` before the
-        new subscription takes messages, which loses what it sends."""
+        """Send `topic`'s present again with the run's messages, every RESEND_EVERY_S for RESEND_FOR_S,
+        if it is a full snapshot (the status, the blackboard: more copies are harmless): the SDK may call
+        `on_subscribe` before the new subscription takes messages, which loses what it sends."""
         if topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):
+            now = time.monotonic()
             with self.lock:
-                self.pending.add(topic)
+                self.pending[topic] = (now + RESEND_FOR_S, now)
 
     def take_pending(self) -> list[tuple[Any, Any, int]]:
         if not self.pending:  # every message of a live run passes here: no lock when nothing waits
             return []
+        now = time.monotonic()
         with self.lock:
-            topics, self.pending = self.pending, set()
-        return [message for topic in sorted(topics) for message in self.for_subscriber(topic)]
+            due = sorted(topic for topic, (_, at) in self.pending.items() if now >= at)
+            for topic in due:
+                until, _ = self.pending[topic]
+                if now + RESEND_EVERY_S < until:
+                    self.pending[topic] = (until, now + RESEND_EVERY_S)
+                else:
+                    del self.pending[topic]
+        return [message for topic in due for message in self.for_subscriber(topic)]
 
     def for_subscriber(self, topic: str) -> list[tuple[Any, Any, int]]:
         with self.lock:
