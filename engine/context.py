@@ -93,6 +93,7 @@ class WorldModel:
     released_towers: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, heading
     fetched_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)
     failed_blocks: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, when (s)
+    block_seen: tuple[float, float, float] | None = None  # the nearest block when last in view: x, y, when (s)
 
 
 @dataclass

@@ -9,7 +9,7 @@ round: {duration_s: 600, deploy_before_end_s: 60}
 
 params:
   blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
-  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
+  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long that block is left alone"}
   release_lost_at_deploy_s: {type: float, default: 30.0, min: 0, unit: s, description: "at deploy time, lost this long: release where the robot stands"}
   release_lost_s: {type: float, default: 90.0, min: 0, unit: s, description: "with a full hopper, lost this long: release where the robot stands"}
   wall_timeout_s: {type: float, default: 40.0, min: 1, unit: s, description: "leave a wall after following it this long (one can circle an island for ever)"}
@@ -22,8 +22,8 @@ blackboard:
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
   mapped_walls: {type: int, default: 0}
+  collect_after_s: {type: float, default: 0.0, description: "after failed collections one on another, follow walls until then"}
   wall_state: {type: str}
-  collect_after_s: {type: float, default: 0.0, description: "after a failed collection, follow walls until then"}
 
 tree:
   parallel:

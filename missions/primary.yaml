@@ -11,7 +11,7 @@ round: {duration_s: 600, deploy_before_end_s: 60}
 
 params:
   blocks_per_tower: {type: int, default: 6, min: 1, max: 6, description: blocks that make a tower}
-  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long to do something else"}
+  rest_after_failure_s: {type: float, default: 12.0, min: 0, unit: s, description: "after a failed collection, how long that block is left alone"}
 
 include: [shared/tasks.yaml]
 
@@ -26,7 +26,7 @@ blackboard:
   localization_lost_s: {type: float}
   unmapped_obstacle: {type: bool}
   mapped_walls: {type: int, default: 0}
-  collect_after_s: {type: float, default: 0.0, description: "after a failed collection, explore until then"}
+  collect_after_s: {type: float, default: 0.0, description: "after failed collections one on another, explore until then"}
 
 tree:
   parallel:

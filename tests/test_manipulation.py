@@ -139,6 +139,49 @@ def test_a_robot_with_a_full_hopper_collects_no_more_blocks(tmp_path):
     assert any(math.dist((b.x, b.y), (1.8, 1.5)) < 0.1 for b in remembered)
 
 
+def test_a_failed_collection_rests_that_block_only(tmp_path):
+    """The block whose collection just failed is left alone for rest_after_failure_s; another block
+    in view is collected at once. All collection used to rest, and the robot, not seeing blocks
+    meanwhile, drove into them (classic arena 1064: 8 rests and 17 bumps by 174 s)."""
+    path = tmp_path / "rest.yaml"
+    path.write_text(
+        FULL_HOPPER.replace("default: 12.0}", "default: 60.0}").replace(
+            "- set: {blocks_stored: 6}  # full, and construction did not take it (lost, say)",
+            "- DetectBlocks  # the red one, nearest\n            - GiveUpBlock  # its collection failed, just now",
+        )
+    )
+    arena = room(
+        sites=[Site(x=4.2, y=0.6)], blocks=[Block(x=1.8, y=1.5, colour="red"), Block(x=1.9, y=1.85, colour="blue")]
+    )
+    result, _, world = run(load_mission(path), arena)
+    assert result.outcome == "round_end"
+    assert [c for column in world.hopper.columns for c in column] == ["blue"]
+    red = [b for b in world.blocks.values() if b.colour == "red"]
+    assert len(red) == 1 and math.dist(tuple(red[0].body.position), (1.8, 1.5)) < 0.05
+
+
+def test_failure_on_failure_rests_all_collection():
+    """Two collections failed within 30 s (a doubted pose, false detections) tell the collect task to
+    rest all collection; one failure, or two far apart, rest only the block that failed."""
+    from shelterbot.behaviours.leaves.blocks import CollectionsFailedLately, FailedLatelyArgs
+    from shelterbot.engine.blackboard import Blackboard
+    from shelterbot.engine.context import Devices, RunContext
+    from shelterbot.engine.registry import Status
+    from shelterbot.hal.profiles import load_profile
+
+    arena, profile = room(), load_profile("rss2015")
+    hal = make_sim_hal(arena, profile, 0)
+    ctx = RunContext(Blackboard([]), hal.clock, profile, Devices.of(hal.devices), prior_map=arena.prior())
+    leaf = CollectionsFailedLately("failed lately", FailedLatelyArgs(), ctx, {})
+    now = ctx.clock.now()
+    ctx.world.failed_blocks[:] = [(1.0, 1.0, now - 5.0)]
+    assert leaf.update() == Status.FAILURE
+    ctx.world.failed_blocks.insert(0, (3.0, 2.0, now - 40.0))
+    assert leaf.update() == Status.FAILURE
+    ctx.world.failed_blocks.append((3.0, 2.0, now - 1.0))
+    assert leaf.update() == Status.SUCCESS
+
+
 def test_the_grasp_sequence_fails_with_nothing_in_the_jaws(tmp_path):
     mission = tmp_path / "grasp.yaml"
     mission.write_text(

@@ -220,38 +220,60 @@ class GivenUpArgs(LeafArgs):
     failures: int = arg(2, description="failed collections of one block before it is left alone", ge=1)
     near: float = arg(0.25, unit="m", description="a block seen this near a failed one is the same block", gt=0)
     forget_after: float = arg(150.0, unit="s", description="a failure counts this long (blocks get pushed)", gt=0)
+    rest: float = arg(0.0, unit="s", description="a block whose collection failed is left this long at least", ge=0)
 
 
 @register
 class GiveUpBlock(Leaf):
-    """Remember that collecting the block last seen failed: where it stands, and when. Succeeds."""
+    """Remember that collecting the block last seen failed: where it stood when last seen (the robot
+    has moved since), and when. Succeeds."""
 
     kind = "GiveUpBlock"
     reads = {"pose": "pose", "block_bearing": "float", "block_distance": "float"}
     category = "planning"
 
     def step(self) -> Status:
+        now, seen = self.ctx.clock.now(), self.ctx.world.block_seen
+        if seen is not None:
+            self.ctx.world.failed_blocks.append((seen[0], seen[1], now))
+            return Status.SUCCESS
         pose = self.read("pose")
         if pose is not None and self.read("block_distance") is not None:
             bx, by = block_in_view(self, pose)
-            self.ctx.world.failed_blocks.append((bx, by, self.ctx.clock.now()))
+            self.ctx.world.failed_blocks.append((bx, by, now))
         return Status.SUCCESS
 
 
 @register
 class BlockNotGivenUp(_BlockInViewCheck):
-    """Fail when collecting the block in view has already failed `failures` times within
-    `forget_after` (it lies where the arm cannot get at it, say): better find another than try it
-    all round. Succeed otherwise."""
+    """Fail when collecting the block in view failed within `rest`, or `failures` times within
+    `forget_after` (it lies where the arm cannot get at it, say): better collect another than try it
+    again at once, or all round. Succeed otherwise."""
 
     kind = "BlockNotGivenUp"
     Args = GivenUpArgs
 
     def keep(self, x: float, y: float) -> bool:
         now, a = self.ctx.clock.now(), self.args
-        failed = sum(
-            1
-            for fx, fy, t in self.ctx.world.failed_blocks
-            if now - t <= a.forget_after and math.hypot(fx - x, fy - y) <= a.near
-        )
-        return failed < a.failures
+        ages = [now - t for fx, fy, t in self.ctx.world.failed_blocks if math.hypot(fx - x, fy - y) <= a.near]
+        return all(age > a.rest for age in ages) and sum(age <= a.forget_after for age in ages) < a.failures
+
+
+class FailedLatelyArgs(LeafArgs):
+    failures: int = arg(2, description="failed collections, of any blocks, that count as failing on and on", ge=1)
+    within: float = arg(30.0, unit="s", description="how recent those failures must be", gt=0)
+
+
+@register
+class CollectionsFailedLately(Leaf):
+    """Succeed when `failures` collections, of any blocks, failed within the last `within` seconds
+    (a doubted pose, false detections, a crowded corner): then all collection had better rest. Fail otherwise."""
+
+    kind = "CollectionsFailedLately"
+    Args = FailedLatelyArgs
+    category = "planning"
+
+    def step(self) -> Status:
+        now, a = self.ctx.clock.now(), self.args
+        recent = sum(now - t <= a.within for _, _, t in self.ctx.world.failed_blocks)
+        return Status.SUCCESS if recent >= a.failures else Status.FAILURE

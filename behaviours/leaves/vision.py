@@ -67,4 +67,7 @@ class DetectBlocks(Leaf):
             bx, by = b.position_in_robot(spec)
             seen.append((x + c * bx - s * by, y + s * bx + c * by, b.colour))
         camera = (x + c * spec.x - s * spec.y, y + s * spec.x + c * spec.y, th)
-        block_memory(self.ctx).observe(camera, seen, self.ctx.clock.now(), spec.hfov / 2)
+        now = self.ctx.clock.now()
+        block_memory(self.ctx).observe(camera, seen, now, spec.hfov / 2)
+        if seen:
+            self.ctx.world.block_seen = (seen[0][0], seen[0][1], now)

@@ -19,16 +19,18 @@ subtrees:
   collect:
     description: >-
       Collect a block in view (not one at a tower, not one given up twice) while the hopper has room;
-      after a failure, rest it and do something else for `rest_after_failure_s`.
+      after a failure, leave that block alone for `rest_after_failure_s` (others are collected), and
+      after failure on failure, all collection.
     tree:
       sequence:
         name: collect
         children:
-          - condition: not deploy_due and round_elapsed_s >= collect_after_s
-          - DetectBlocks  # remembered for later even with the hopper full
+          - condition: not deploy_due
+          - DetectBlocks  # remembered for later (routed round) even with the hopper full
           - condition: blocks_stored < params.blocks_per_tower  # full: a block more falls out of its column
+          - condition: round_elapsed_s >= collect_after_s  # all collection rests after failure on failure
           - BlockAwayFromSite  # not the tower already standing at the site
-          - BlockNotGivenUp  # failed twice already: find another
+          - BlockNotGivenUp: {rest: "${params.rest_after_failure_s}"}  # failed just now, or twice: find another
           - selector:
               memory: true  # a collection once started finishes, or gives up
               children:
@@ -37,8 +39,11 @@ subtrees:
                     name: give this block a rest
                     children:
                       - GiveUpBlock
-                      - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                       - MoveArm: {pose: stow}
+                      - selector:
+                          children:
+                            - inverter: {child: CollectionsFailedLately}
+                            - set: {collect_after_s: {expr: round_elapsed_s + params.rest_after_failure_s}}
                       - fail
 
   fetch:
