@@ -137,6 +137,23 @@ def test_exploration_goals_spread_out():
     assert min(gaps) > 0.8  # spread over the 4.6 x 3 m arena, not clustered
 
 
+def test_an_exploration_goal_leaves_the_robot_room_to_turn_clear_of_a_remembered_block():
+    """A goal whose turning circle takes in a block the robot remembers is not drawn: the drive-over
+    robot, sent to a goal 0.21 m from a block by a wall, swept it with a corner of its base there."""
+    arena = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3), start=Pose(x=0.5, y=0.5))
+    cspace = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    block = (2.6, 2.6)  # where the farthest goal from the start would be
+    near = []
+    for seed in range(20):
+        free = exploration_goal(cspace, [], (0.5, 0.5), np.random.default_rng(seed))
+        near.append(math.dist(free[:2], block) < cspace.outer + 0.025)
+        g = exploration_goal(
+            cspace, [], (0.5, 0.5), np.random.default_rng(seed), keep_away=[block], keep_away_m=cspace.outer + 0.025
+        )
+        assert g is not None and math.dist(g[:2], block) >= cspace.outer + 0.025
+    assert sum(near) >= 10  # without the block, most goals lie where it would be
+
+
 def test_an_exploration_goal_cut_short_is_drawn_again_until_its_area_is_given_up():
     # A goal the robot never got to (a block sighting cut the drive short) is no reason to keep away
     # from its area: challenge_2015's corner pocket was never entered because its one goal counted.

@@ -17,7 +17,8 @@ if TYPE_CHECKING:
 
 @register
 class ChooseExplorationGoal(Leaf):
-    """Pick the next exploration goal: a free pose far from every goal explored so far. Succeeds."""
+    """Pick the next exploration goal: a free pose far from every goal explored so far, where the robot
+    can turn round clear of the walls and the loose blocks it remembers. Fails when there is none."""
 
     kind = "ChooseExplorationGoal"
     reads = {"pose": "pose"}
@@ -32,7 +33,17 @@ class ChooseExplorationGoal(Leaf):
         log = exploration_log(self.ctx)
         log.settle(here)
         start = tuple(pose) if pose else (here[0], here[1], self.ctx.prior_map.start.theta)
-        goal = exploration_goal(cspace(self.ctx), log.explored(), here, self.ctx.rng, reachable(self.ctx, start))
+        space = cspace(self.ctx)
+        loose = [(b.x, b.y) for b in block_memory(self.ctx).blocks]
+        goal = exploration_goal(
+            space,
+            log.explored(),
+            here,
+            self.ctx.rng,
+            reachable(self.ctx, start),
+            keep_away=loose,
+            keep_away_m=space.outer + BLOCK_SIZE_M / 2,
+        )
         if goal is None:
             return Status.FAILURE
         log.choose(goal)

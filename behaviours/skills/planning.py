@@ -311,9 +311,12 @@ def exploration_goal(
     rng: np.random.Generator,
     reachable: np.ndarray | None = None,
     samples: int = 300,
+    keep_away: Sequence[tuple[float, float]] = (),
+    keep_away_m: float = 0.0,
 ) -> Pose | None:
     """A free pose sufficiently far from every earlier goal: of random free samples, the one whose
-    nearest earlier goal (or the robot, when there is none) is farthest away.
+    nearest earlier goal (or the robot, when there is none) is farthest away. Samples within
+    `keep_away_m` of a point of `keep_away` (loose blocks) are not drawn.
 
     The design document writes "minimizing the sum of ||G - P||", which would pull goals together;
     the sentence before asks for a goal "sufficiently far from the set of previous goal points".
@@ -327,6 +330,10 @@ def exploration_goal(
     poses = np.column_stack([xs, ys, th])
     # places the robot can turn round at: a goal is a place to go, not a pose to squeeze into
     poses = poses[g.clearance(poses[:, 0], poses[:, 1]) >= cspace.outer]
+    if len(keep_away):  # nor round a loose block: turning there, a corner of the base would sweep it
+        away = np.asarray(keep_away, dtype=float)
+        gap = np.hypot(poses[:, 0:1] - away[:, 0], poses[:, 1:2] - away[:, 1])
+        poses = poses[np.all(gap >= keep_away_m, axis=1)]
     if reachable is not None:  # and ones the planner can get to from here, if any
         inside = poses[[in_mask(reachable, cspace, p[0], p[1]) for p in poses]]
         poses = inside if len(inside) else poses  # wedged in a corner: RRT may still find a way out
