@@ -231,6 +231,37 @@ def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_
     assert math.hypot(x - 1.5, y - 1.0) > 0.5  # and it went on round the room
 
 
+def test_a_collision_recovery_beside_a_tower_turns_only_as_far_as_clears_it(tmp_path):
+    """A tower the robot released stands just left of it: turning either way would sweep the base's
+    corner or the hopper through it, so the recovery's turn stops short (the primary, blocked after a
+    pickup beside its tower on challenge_2015, turned its random half-turn anyway and felled it)."""
+    mission = tmp_path / "recover.yaml"
+    mission.write_text(
+        """
+mission: recover
+round: {duration_s: 15}
+blackboard:
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  collision: {type: bool}
+tree:
+  parallel:
+    policy: all
+    children:
+      - repeat: {child: {Localize: {particles: 500}}}
+      - repeat: {child: {RecoverFromCollision: {back_up: 0.0}}}
+"""
+    )
+    loaded = load_mission(mission)
+    hal = make_sim_hal(WALL_ROOM, loaded.robot, 0)
+    gaps = []
+    Engine(loaded, hal, None, prior_map=WALL_ROOM.prior(), on_tick=_released_tower(1.5, 1.33, hal.world, gaps)).run()
+    assert min(gaps) > 0.0
+
+
 @pytest.mark.parametrize("variant", list(WALL_MISSIONS))
 def test_wall_following_goes_round_a_room_at_20_cm(tmp_path, variant):
     mission = _wall_mission(tmp_path, variant, 80)

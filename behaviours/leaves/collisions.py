@@ -64,6 +64,9 @@ class DetectCollision(Leaf):
         block_memory(self.ctx).observe((x, y, th), [(cx, cy, CONTACT)], self.ctx.clock.now(), 0.0)
 
 
+MIN_TURN_RAD = 0.3  # a clear turn shorter than this is not worth making: stand still instead
+
+
 class RecoverArgs(LeafArgs):
     back_up: float = arg(0.2, unit="m", description="how far to back up (0: only turn)", ge=0)
     speed: float = arg(0.15, unit="m/s", description="backing and turning speed", gt=0)
@@ -88,15 +91,15 @@ class RecoverFromCollision(Leaf):
         back = self.args.back_up
         pose = self.read("pose")
         if pose is not None and self.ctx.prior_map is not None:
-            back, sign = self._room(pose, back, angle, sign)
+            back, sign, angle = self._room(pose, back, angle, sign)
         self.back_until = now + back / self.args.speed
         self.turn = 1.2 * sign
         self.turn_until = self.back_until + angle / abs(self.turn)
 
-    def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float]:
-        """Blind backing up is what knocks over a tower just released behind the robot: back up only
-        as far as the robot's map leaves the back of the footprint (the hopper with it) clear, and
-        turn the way the map leaves free if only one is."""
+    def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float, float]:
+        """Blind backing up or turning is what knocks over a tower released beside the robot: back up
+        only as far as the robot's map leaves the back of the footprint (the hopper with it) clear;
+        turn the way the map leaves free if only one is, and if neither is, only as far as is clear."""
         space = cspace(self.ctx).without_margin()
         x, y, th = pose
         free = 0.0
@@ -105,9 +108,17 @@ class RecoverFromCollision(Leaf):
         ):
             free += 0.02
         bx, by = x - free * math.cos(th), y - free * math.sin(th)
-        if not space.turn_valid(bx, by, th, th + sign * angle) and space.turn_valid(bx, by, th, th - sign * angle):
-            sign = -sign
-        return free, sign
+        if space.turn_valid(bx, by, th, th + sign * angle):
+            return free, sign, angle
+        if space.turn_valid(bx, by, th, th - sign * angle):
+            return free, -sign, angle
+        partial = angle - 0.1
+        while partial >= MIN_TURN_RAD:  # the farthest clear turn, either way
+            for way in (sign, -sign):
+                if space.turn_valid(bx, by, th, th + way * partial):
+                    return free, way, partial
+            partial -= 0.1
+        return free, sign, 0.0
 
     def step(self) -> Status:
         now = self.ctx.clock.now()
