@@ -67,9 +67,15 @@ tree:
 """
 
 
-def _construct(tmp_path, blocks: list, duration_s: float):
+CAMERA_OF_ITS_OWN = (
+    "      - repeat: {child: {selector: {children: [DetectBlocks, succeed]}}}  # the camera, remembering blocks\n"
+)
+
+
+def _construct(tmp_path, blocks: list, duration_s: float, camera: bool = True, engine_out: list | None = None):
     """The shared construction subtree from the bundled arena's start with a full hopper, and the
-    loose `blocks` placed: the run's result and the towers standing at its end."""
+    loose `blocks` placed: the run's result and the towers standing at its end. Without `camera`
+    the mission has no camera branch of its own, as the primary's construct task has none."""
     import shutil
 
     from shelterbot.engine.runner import Engine
@@ -79,13 +85,17 @@ def _construct(tmp_path, blocks: list, duration_s: float):
 
     shutil.copytree(ROOT / "missions" / "shared", tmp_path / "shared")
     mission = tmp_path / "construct.yaml"
-    mission.write_text(CONSTRUCT.replace("DURATION", f"{duration_s:g}"))
+    text = CONSTRUCT if camera else CONSTRUCT.replace(CAMERA_OF_ITS_OWN, "")
+    mission.write_text(text.replace("DURATION", f"{duration_s:g}"))
     arena, _ = load_map()
     arena = arena.model_copy(update={"blocks": blocks})
     loaded = load_mission(mission)
     hal = make_sim_hal(arena, loaded.robot, 0)
     hal.world.hopper.columns = [["red", "green", "blue"], ["yellow", "orange", "red"]]
-    result = Engine(loaded, hal, None, seed=0, prior_map=arena.prior()).run()
+    engine = Engine(loaded, hal, None, seed=0, prior_map=arena.prior())
+    result = engine.run()
+    if engine_out is not None:
+        engine_out.append(engine)
     return result, score(hal.world).towers
 
 
@@ -112,6 +122,26 @@ def test_a_block_lying_where_the_release_would_stop_is_kept_clear_of(tmp_path):
     assert result.outcome == "success", result
     assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
     assert towers[0].distance_to_site_m <= 0.3
+
+
+def test_blocks_seen_on_the_way_to_the_site_are_remembered(tmp_path):
+    """With a full hopper, the drive to the site looks out for loose blocks, so that a replan after
+    a bump goes round the one it met. It did not look (the construct task has no camera of its own),
+    and with six stored the primary pushed one block ahead of it for 330 s (s-corridor arena 1001)."""
+    import math
+
+    from shelterbot.maps.model import Block
+
+    beside_the_way = [(3.0, 0.6), (2.6, 1.05), (2.9, 1.15)]
+    engines: list = []
+    blocks = [Block(x=x, y=y, colour="blue") for x, y in beside_the_way]
+    result, towers = _construct(tmp_path, blocks, 150, camera=False, engine_out=engines)
+    assert result.outcome == "success", result
+    assert [(t.blocks, t.columns) for t in towers] == [(6, 2)]
+    memory = engines[0].ctx.world.blocks
+    remembered = [(b.x, b.y) for b in memory.blocks] if memory is not None else []
+    for x, y in beside_the_way:
+        assert any(math.dist((x, y), seen) < 0.1 for seen in remembered), ((x, y), remembered)
 
 
 def test_sim_prints_the_summary_the_batch_tools_read():

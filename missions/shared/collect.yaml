@@ -85,6 +85,8 @@ subtrees:
                         memory: false
                         children:
                           - inverter: {child: DetectCollision}
+                          - selector:  # the blocks on the way go in the memory the planner routes round
+                              children: [DetectBlocks, succeed]
                           - StopClearOfBlocks  # a block seen under the stop: choose it again
                           - sequence:
                               children:
