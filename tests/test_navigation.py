@@ -262,6 +262,47 @@ tree:
     assert min(gaps) > 0.0
 
 
+def test_a_robot_too_near_a_wall_to_turn_backs_up_to_where_it_can_and_then_finds_a_plan(tmp_path):
+    """A wall 0.24 m beside the robot's centre leaves it no turn on the spot of 0.6 rad either way: the
+    recovery backs up along its heading until the planner can turn it any way (the two-towers example stood
+    at such a pose for 500 s, turning a few degrees to and fro and planning in vain)."""
+    from shelterbot.behaviours.leaves.collisions import turns_freely
+
+    wall = [(1.33, 1.24), (2.22, 1.24), (2.22, 1.33), (1.33, 1.33)]  # 0.24 m to the left of the robot
+    ahead = [(2.13, 0.88), (2.22, 0.88), (2.22, 1.24), (2.13, 1.24)]  # and 0.63 m ahead
+    room = WALL_ROOM.model_copy(update={"obstacles": [wall, ahead]})
+    tail = (RSS.hopper.rear_x, RSS.hopper.half_width)
+    space = CSpace(OccupancyGrid.from_map(room, include_hidden=False), RSS.footprint_side, tail=tail)
+    goal = (1.5, 0.4, 0.0)
+    assert not any(plan(space, (x, 1.0, 0.0), goal, PlannerConfig(), seed=1).ok for x in (1.5, 1.4))  # nor 0.1 m back
+    mission = tmp_path / "locked.yaml"
+    mission.write_text(
+        """
+mission: locked
+round: {duration_s: 8}
+blackboard:
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+  collision: {type: bool}
+tree:
+  parallel:
+    policy: all
+    children:
+      - repeat: {child: {Localize: {particles: 500}}}
+      - sequence: {memory: true, children: [RecoverFromCollision: {back_up: 0.1}, wait: 30]}
+"""
+    )
+    loaded = load_mission(mission)
+    hal = make_sim_hal(room, loaded.robot, 0)
+    Engine(loaded, hal, None, prior_map=room.prior()).run()
+    x, y, th = hal.world.pose
+    assert turns_freely(space, x, y) and x > 1.0  # backed up 0.35 m or so, no farther than it had to
+    assert plan(space, (x, y, th), goal, PlannerConfig(), seed=1).ok
+
+
 @pytest.mark.parametrize("variant", list(WALL_MISSIONS))
 def test_wall_following_goes_round_a_room_at_20_cm(tmp_path, variant):
     mission = _wall_mission(tmp_path, variant, 80)

@@ -65,6 +65,15 @@ class DetectCollision(Leaf):
 
 
 MIN_TURN_RAD = 0.3  # a clear turn shorter than this is not worth making: stand still instead
+ESCAPE_BACK_M = 0.5  # how far a robot that cannot turn backs up, at most, to where it can
+
+
+def turns_freely(space, x: float, y: float) -> bool:
+    """Whether the robot at (x, y) can face every heading in `space` (turn on the spot any way)."""
+    import numpy as np
+
+    headings = np.linspace(-math.pi, math.pi, 72, endpoint=False)
+    return bool(space.all_valid(np.full(72, float(x)), np.full(72, float(y)), headings))
 
 
 class RecoverArgs(LeafArgs):
@@ -99,19 +108,23 @@ class RecoverFromCollision(Leaf):
     def _room(self, pose, back: float, angle: float, sign: float) -> tuple[float, float, float]:
         """Blind backing up or turning is what knocks over a tower released beside the robot: back up
         only as far as the robot's map leaves the back of the footprint (the hopper with it) clear;
-        turn the way the map leaves free if only one is, and if neither is, only as far as is clear."""
-        space = cspace(self.ctx).without_margin()
+        turn the way the map leaves free if only one is. If neither is, back up further, to where the
+        planner can turn the robot any way, and else turn only as far as is clear."""
+        planning = cspace(self.ctx)
+        space = planning.without_margin()
         x, y, th = pose
-        free = 0.0
-        while free + 0.02 <= back + 1e-9 and space.rear_free(
-            x - (free + 0.02) * math.cos(th), y - (free + 0.02) * math.sin(th), th
-        ):
-            free += 0.02
+        free = self._rear_clear(space, pose, back)
         bx, by = x - free * math.cos(th), y - free * math.sin(th)
         if space.turn_valid(bx, by, th, th + sign * angle):
             return free, sign, angle
         if space.turn_valid(bx, by, th, th - sign * angle):
             return free, -sign, angle
+        farther = self._rear_clear(
+            space, pose, ESCAPE_BACK_M, start=free, until=lambda px, py: turns_freely(planning, px, py)
+        )
+        fx, fy = x - farther * math.cos(th), y - farther * math.sin(th)
+        if farther > free and turns_freely(planning, fx, fy):
+            return farther, sign, angle
         partial = angle - 0.1
         while partial >= MIN_TURN_RAD:  # the farthest clear turn, either way
             for way in (sign, -sign):
@@ -119,6 +132,19 @@ class RecoverFromCollision(Leaf):
                     return free, way, partial
             partial -= 0.1
         return free, sign, 0.0
+
+    @staticmethod
+    def _rear_clear(space, pose, most: float, start: float = 0.0, until=None) -> float:
+        """How far, up to `most`, the robot can back up from `pose` with the back of its bare footprint
+        clear, in 2 cm steps from `start`; it stops early where `until(x, y)` holds."""
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        free = start
+        while free + 0.02 <= most + 1e-9 and space.rear_free(x - (free + 0.02) * c, y - (free + 0.02) * s, th):
+            free += 0.02
+            if until is not None and until(x - free * c, y - free * s):
+                break
+        return free
 
     def step(self) -> Status:
         now = self.ctx.clock.now()
