@@ -86,6 +86,8 @@ class RosClock:
 
 
 STAMP_TRUST_S = 1.0  # a header stamp this close to the arrival time is taken as the reading's time
+SPIN_STEP_S = 0.05  # how long the spin thread waits for a message before it checks for close
+CLOSE_JOIN_S = 5.0  # how long close waits for the spin thread to finish its callback
 
 
 @dataclass
@@ -113,6 +115,7 @@ class RosLink:
         self.node = rclpy.create_node("shelterbot", namespace=namespace or None, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="ros2-spin", daemon=True)
         self._thread.start()
         self.sim_time = False
@@ -125,10 +128,12 @@ class RosLink:
         self._closed = False
 
     def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # the context shut down under it: the HAL is closing
-            pass
+        """Take messages until `close` asks to stop; nothing is destroyed while this runs."""
+        while not self._stopping.is_set():
+            try:
+                self.executor.spin_once(timeout_sec=SPIN_STEP_S)
+            except Exception:  # a broken context or callback: the topics go stale and the run faults
+                return
 
     def _wait(self, ready, seconds: float) -> bool:
         deadline = time.monotonic() + seconds
@@ -201,13 +206,16 @@ class RosLink:
         self._closed = True
         import rclpy
 
+        self._stopping.set()
+        self._thread.join(timeout=CLOSE_JOIN_S)
+        if self._thread.is_alive():  # stuck in a callback: freeing what it uses would crash the process
+            return
         try:
             self.executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
         finally:
             if self.context.ok():
                 rclpy.shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
 
 
 def _wrap(angle: float) -> float:
