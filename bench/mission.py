@@ -76,6 +76,14 @@ def _share_placed(rows: list[dict]) -> float:
     return round(sum(min(r.get("blocks_placed") or 0, 6) / 6 for r in rows) / len(rows), 3) if rows else 0.0
 
 
+def _median_ratio(rows: list[dict], oracle: dict) -> float | None:
+    """The median time-to-tower / oracle over the rounds that built (the issue's target is on these)."""
+    ratios = [
+        r["tower_time_s"] / oracle[r["map"]] for r in rows if r.get("tower_time_s") is not None and r["map"] in oracle
+    ]
+    return round(statistics.median(ratios), 2) if ratios else None
+
+
 def _per_family(rows: list[dict], labels: dict[str, str], oracle: dict[str, float]) -> dict[str, dict]:
     """Success rate (with its 95% interval), blocks and time/oracle per arena family."""
     out = {}
@@ -174,6 +182,7 @@ def main() -> None:
             "median_round_wall_s": round(round_wall, 1),
             "real_time_factor": round(600.0 / round_wall, 1),
             "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
+            "median_oracle_ratio_generated": _median_ratio(generated, oracle),
             "mean_blocks_collected": st["mean_blocks_collected"],
             "mean_share_of_six_placed": _share_placed(generated),
             "errors": st["errors"],
@@ -183,7 +192,8 @@ def main() -> None:
             f"{mission}: {wins}/{len(generated)} generated arenas ({lo:.0%}-{hi:.0%}), legacy "
             f"{sum(1 for r in legacy if r.get('success'))}/{len(legacy)}; a round in {round_wall:.1f} s wall "
             f"({600 / round_wall:.0f}x real time, target >= 20x); time to tower / oracle "
-            f"{figures[mission]['median_oracle_ratio']}; of the six, "
+            f"{figures[mission]['median_oracle_ratio']} ({figures[mission]['median_oracle_ratio_generated']} on the "
+            "generated arenas); of the six, "
             f"{figures[mission]['mean_share_of_six_placed']:.0%} placed at the site (generated arenas)"
         )
     print(json.dumps(figures))
