@@ -89,6 +89,11 @@ tree:
                       - condition: deploy_due and blocks_stored > 0 and towers_built == 0  # a wall stands: keep it
                       - subtree: wall construction
                 - sequence:
+                    name: wall laid
+                    children:
+                      - condition: towers_built > 0  # park: collecting on beside the wall drives into it
+                      - Drive: {seconds: 2}  # stand still
+                - sequence:
                     name: construct
                     children:
                       - condition: blocks_stored >= params.blocks_per_wall

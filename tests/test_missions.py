@@ -261,6 +261,29 @@ def test_with_localization_sabotaged_the_primary_switches_to_the_fallback_which_
     assert any(built), built
 
 
+def test_the_drive_over_robot_parks_once_its_wall_is_laid(tmp_path):
+    """After the wall of six the drive-over robot stands still: collecting on beside it, it drove
+    into its own wall (shoved 0.45 m off the site in one round, a block knocked out of line in another)."""
+    import math
+    import subprocess
+    import sys
+
+    arena = tmp_path / "pillars41.yaml"
+    made = subprocess.run(
+        [sys.executable, "-m", "shelterbot.tools.cli", "map", "generate", "--family", "pillars", "--seed", "41",
+         "-o", str(arena)], capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    trace = tmp_path / "wall.mcap"
+    summary = sim_json(str(ROOT / "missions" / "drive_over.yaml"), "--map", str(arena), "--seed", "41", trace=trace)
+    assert summary["success"]  # a wall of six within 0.3 m of the site when the round ends
+    data = read_trace(trace)
+    laid = [t for t, m in data.topic("/log") if m["message"].startswith("wall 1 laid")]
+    assert laid and laid[0] < 500
+    after = [m["pose"]["position"] for t, m in data.topic("/sim/pose") if t > laid[0] + 1]
+    assert max(math.dist((p["x"], p["y"]), (after[0]["x"], after[0]["y"])) for p in after) < 0.05
+
+
 def test_the_two_towers_example_builds_two_towers_side_by_side():
     """The authoring guide's example: two towers released at the site, the second beside the first,
     their columns in a line (the scoring counts adjacent columns as one tower)."""
