@@ -22,7 +22,10 @@ def live_round():
     proc, url = _start_live("--duration", "600", "--seed", "3")
     topics = {"/shelterbot/status", "/shelterbot/tree", "/localization/pose", "/log"}
     try:
-        messages = receive(url, topics, until=lambda got: sum(m.topic == "/localization/pose" for m in got) >= 30)
+        # 30 poses come in 3 s of a round; the bound leaves a round slowed by other work on the machine time
+        messages = receive(
+            url, topics, until=lambda got: sum(m.topic == "/localization/pose" for m in got) >= 30, seconds=60
+        )
     finally:
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=60)  # stderr joined stdout
