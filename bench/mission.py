@@ -91,14 +91,13 @@ def _per_family(rows: list[dict], labels: dict[str, str], oracle: dict[str, floa
         mine = [r for r in rows if labels[r["map"]] == family]
         wins = sum(1 for r in mine if r.get("success"))
         lo, hi = wilson(wins, len(mine))
-        ratios = [r["tower_time_s"] / oracle[r["map"]] for r in mine if r.get("tower_time_s") and r["map"] in oracle]
         out[family] = {
             "rounds": len(mine),
             "success_rate": round(wins / len(mine), 3),
             "success_95ci": [round(lo, 3), round(hi, 3)],
             "mean_blocks_collected": round(statistics.mean(r.get("blocks_collected") or 0 for r in mine), 2),
             "mean_share_of_six_placed": _share_placed(mine),
-            "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
+            "median_oracle_ratio": _median_ratio(mine, oracle),
         }
         print(
             f"  {family:<15} {wins}/{len(mine)} ({lo:.0%}-{hi:.0%}), blocks {out[family]['mean_blocks_collected']}, "
@@ -169,11 +168,6 @@ def main() -> None:
         legacy = [r for r in mine if r["map"] not in labels]
         wins = sum(1 for r in generated if r.get("success"))
         lo, hi = wilson(wins, len(generated))
-        ratios = [
-            r["tower_time_s"] / oracle[r["map"]]
-            for r in mine
-            if r.get("tower_time_s") is not None and r["map"] in oracle
-        ]
         round_wall = statistics.median(r["wall_s"] for r in mine) * (600.0 / (duration or 600.0))
         figures[mission] = {
             "generated_success_rate": round(wins / len(generated), 3) if generated else None,
@@ -181,7 +175,7 @@ def main() -> None:
             "legacy_successes": {Path(r["map"]).name: bool(r.get("success")) for r in legacy},
             "median_round_wall_s": round(round_wall, 1),
             "real_time_factor": round(600.0 / round_wall, 1),
-            "median_oracle_ratio": round(statistics.median(ratios), 2) if ratios else None,
+            "median_oracle_ratio": _median_ratio(mine, oracle),
             "median_oracle_ratio_generated": _median_ratio(generated, oracle),
             "mean_blocks_collected": st["mean_blocks_collected"],
             "mean_share_of_six_placed": _share_placed(generated),

@@ -265,15 +265,12 @@ def test_the_drive_over_robot_parks_once_its_wall_is_laid(tmp_path):
     """After the wall of six the drive-over robot stands still: collecting on beside it, it drove
     into its own wall (shoved 0.45 m off the site in one round, a block knocked out of line in another)."""
     import math
-    import subprocess
-    import sys
+
+    from shelterbot.maps.arena_yaml import save_arena_yaml
+    from shelterbot.maps.families import generate
 
     arena = tmp_path / "pillars41.yaml"
-    made = subprocess.run(
-        [sys.executable, "-m", "shelterbot.tools.cli", "map", "generate", "--family", "pillars", "--seed", "41",
-         "-o", str(arena)], capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert made.returncode == 0, made.stderr
+    save_arena_yaml(generate("pillars", 41), arena)
     trace = tmp_path / "wall.mcap"
     summary = sim_json(str(ROOT / "missions" / "drive_over.yaml"), "--map", str(arena), "--seed", "41", trace=trace)
     assert summary["success"]  # a wall of six within 0.3 m of the site when the round ends

@@ -231,31 +231,36 @@ def test_the_wall_follower_does_not_swing_its_hopper_into_a_tower_beside_it(tmp_
     assert math.hypot(x - 1.5, y - 1.0) > 0.5  # and it went on round the room
 
 
-def test_a_collision_recovery_beside_a_tower_turns_only_as_far_as_clears_it(tmp_path):
-    """A tower the robot released stands just left of it: turning either way would sweep the base's
-    corner or the hopper through it, so the recovery's turn stops short (the primary, blocked after a
-    pickup beside its tower on challenge_2015, turned its random half-turn anyway and felled it)."""
-    mission = tmp_path / "recover.yaml"
+def _beside_localization(tmp_path, duration_s: int, child: str) -> Path:
+    """A mission file that runs `child` (one line of YAML) beside the particle filter for `duration_s`."""
+    mission = tmp_path / "beside_localization.yaml"
     mission.write_text(
-        """
-mission: recover
-round: {duration_s: 15}
+        f"""
+mission: beside localization
+round: {{duration_s: {duration_s}}}
 blackboard:
-  pose: {type: pose}
-  pose_cov: {type: list}
-  lost: {type: bool}
-  localization_lost_s: {type: float}
-  unmapped_obstacle: {type: bool}
-  collision: {type: bool}
+  pose: {{type: pose}}
+  pose_cov: {{type: list}}
+  lost: {{type: bool}}
+  localization_lost_s: {{type: float}}
+  unmapped_obstacle: {{type: bool}}
+  collision: {{type: bool}}
 tree:
   parallel:
     policy: all
     children:
-      - repeat: {child: {Localize: {particles: 500}}}
-      - repeat: {child: {RecoverFromCollision: {back_up: 0.0}}}
+      - repeat: {{child: {{Localize: {{particles: 500}}}}}}
+      - {child}
 """
     )
-    loaded = load_mission(mission)
+    return mission
+
+
+def test_a_collision_recovery_beside_a_tower_turns_only_as_far_as_clears_it(tmp_path):
+    """A tower the robot released stands just left of it: turning either way would sweep the base's
+    corner or the hopper through it, so the recovery's turn stops short (the primary, blocked after a
+    pickup beside its tower on challenge_2015, turned its random half-turn anyway and felled it)."""
+    loaded = load_mission(_beside_localization(tmp_path, 15, "repeat: {child: {RecoverFromCollision: {back_up: 0.0}}}"))
     hal = make_sim_hal(WALL_ROOM, loaded.robot, 0)
     gaps = []
     Engine(loaded, hal, None, prior_map=WALL_ROOM.prior(), on_tick=_released_tower(1.5, 1.33, hal.world, gaps)).run()
@@ -275,27 +280,8 @@ def test_a_robot_too_near_a_wall_to_turn_backs_up_to_where_it_can_and_then_finds
     space = CSpace(OccupancyGrid.from_map(room, include_hidden=False), RSS.footprint_side, tail=tail)
     goal = (1.5, 0.4, 0.0)
     assert not any(plan(space, (x, 1.0, 0.0), goal, PlannerConfig(), seed=1).ok for x in (1.5, 1.4))  # nor 0.1 m back
-    mission = tmp_path / "locked.yaml"
-    mission.write_text(
-        """
-mission: locked
-round: {duration_s: 8}
-blackboard:
-  pose: {type: pose}
-  pose_cov: {type: list}
-  lost: {type: bool}
-  localization_lost_s: {type: float}
-  unmapped_obstacle: {type: bool}
-  collision: {type: bool}
-tree:
-  parallel:
-    policy: all
-    children:
-      - repeat: {child: {Localize: {particles: 500}}}
-      - sequence: {memory: true, children: [RecoverFromCollision: {back_up: 0.1}, wait: 30]}
-"""
-    )
-    loaded = load_mission(mission)
+    recovery = "sequence: {memory: true, children: [RecoverFromCollision: {back_up: 0.1}, wait: 30]}"
+    loaded = load_mission(_beside_localization(tmp_path, 8, recovery))
     hal = make_sim_hal(room, loaded.robot, 0)
     Engine(loaded, hal, None, prior_map=room.prior()).run()
     x, y, th = hal.world.pose

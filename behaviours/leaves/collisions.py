@@ -113,18 +113,17 @@ class RecoverFromCollision(Leaf):
         planning = cspace(self.ctx)
         space = planning.without_margin()
         x, y, th = pose
-        free = self._rear_clear(space, pose, back)
-        bx, by = x - free * math.cos(th), y - free * math.sin(th)
+        c, s = math.cos(th), math.sin(th)
+        free = max(self._clear_backing(space, pose, 0.0, back), default=0.0)
+        bx, by = x - free * c, y - free * s
         if space.turn_valid(bx, by, th, th + sign * angle):
             return free, sign, angle
         if space.turn_valid(bx, by, th, th - sign * angle):
             return free, -sign, angle
-        farther = self._rear_clear(
-            space, pose, ESCAPE_BACK_M, start=free, until=lambda px, py: turns_freely(planning, px, py)
-        )
-        fx, fy = x - farther * math.cos(th), y - farther * math.sin(th)
-        if farther > free and turns_freely(planning, fx, fy):
-            return farther, sign, angle
+        steps = self._clear_backing(space, pose, free, ESCAPE_BACK_M)
+        escape = next((d for d in steps if turns_freely(planning, x - d * c, y - d * s)), None)
+        if escape is not None:
+            return escape, sign, angle
         partial = angle - 0.1
         while partial >= MIN_TURN_RAD:  # the farthest clear turn, either way
             for way in (sign, -sign):
@@ -134,17 +133,15 @@ class RecoverFromCollision(Leaf):
         return free, sign, 0.0
 
     @staticmethod
-    def _rear_clear(space, pose, most: float, start: float = 0.0, until=None) -> float:
-        """How far, up to `most`, the robot can back up from `pose` with the back of its bare footprint
-        clear, in 2 cm steps from `start`; it stops early where `until(x, y)` holds."""
+    def _clear_backing(space, pose, start: float, most: float):
+        """The distances past `start`, in 2 cm steps up to `most`, that the robot can back up to from
+        `pose` with the back of its bare footprint clear, nearest first, up to the first that is not."""
         x, y, th = pose
         c, s = math.cos(th), math.sin(th)
-        free = start
-        while free + 0.02 <= most + 1e-9 and space.rear_free(x - (free + 0.02) * c, y - (free + 0.02) * s, th):
-            free += 0.02
-            if until is not None and until(x - free * c, y - free * s):
-                break
-        return free
+        d = start
+        while d + 0.02 <= most + 1e-9 and space.rear_free(x - (d + 0.02) * c, y - (d + 0.02) * s, th):
+            d += 0.02
+            yield d
 
     def step(self) -> Status:
         now = self.ctx.clock.now()
