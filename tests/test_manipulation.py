@@ -294,6 +294,32 @@ tree:
     assert hal.world.channel == ["green"] and engine.board.get("blocks_stored") == 1
 
 
+def test_the_drive_over_robot_drives_over_a_block_below_its_view_at_the_approach_speed(tmp_path):
+    """Lined up on a block 0.9 m ahead, the robot creeps only while the block is in view and for the
+    last `slow_within`: the channel takes it within 9 s (13.4 s before, creeping the whole way)."""
+    mission = tmp_path / "drive_over.yaml"
+    mission.write_text(
+        """
+mission: drive over one
+robot: drive_over
+round: {duration_s: 30}
+blackboard:
+  block_visible: {type: bool}
+  blocks_stored: {type: int}
+tree:
+  timeout: {seconds: 25, child: DriveOverBlock}
+"""
+    )
+    arena = room(blocks=[Block(x=1.9, y=1.5, colour="green")])
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 3)
+    engine = Engine(loaded, hal, None, seed=3, prior_map=arena.prior())
+    assert engine.run().outcome == "success"
+    assert hal.world.channel == ["green"]
+    took = next(t for t, text in hal.world.events if text.startswith("channel took"))
+    assert took < 9.0
+
+
 def test_the_drive_over_robot_lays_its_wall_by_a_site_that_lies_on_an_obstacles_face(tmp_path):
     """The map's site on an obstacle's face (as construction_map_2012's): no stop lies within 0.2 m of
     it (the base keeps its margin from the face), so the robot stops farther off, its wall along the

@@ -344,6 +344,15 @@ class DriveOverArgs(ApproachArgs):
     overshoot: float = arg(
         0.12, unit="m", description="creep this far past where the block was when it came near, then give up", gt=0
     )
+    slow_within: float = arg(
+        0.1,
+        unit="m",
+        description="below the view, drive at the approach speed until the block is this far short of the channel",
+        ge=0,
+    )
+
+
+CHANNEL_TAKES_AT_M = 0.05  # a block is taken in once it is this far ahead of the robot's centre (and on its line)
 
 
 @register
@@ -367,6 +376,8 @@ class DriveOverBlock(ApproachBlock):
         self.crept = 0.0  # metres driven on, lined up, since the block came near
         self.near_at: float | None = None  # the block's distance when it first came near
         self.target: tuple[float, float] | None = None  # where the block was last seen (robot frame)
+        self.crept_when_seen = 0.0  # the creep count at that sighting
+        self.speed_now = 0.0  # the forward speed last commanded
 
     def _same_block(self, seen: list[tuple[float, float]]) -> tuple[float, float] | None:
         """The nearest block seen; once near, only the one followed, where it was or nearer (a blob
@@ -402,6 +413,7 @@ class DriveOverBlock(ApproachBlock):
         if target is not None:
             self.missed = 0
             x, y = self.target = target
+            self.crept_when_seen = self.crept
             self.ahead = math.hypot(x, y)
             turn = self.pid(math.atan2(y, x), dt)
             if self.ahead >= self.args.blind_distance:
@@ -410,7 +422,7 @@ class DriveOverBlock(ApproachBlock):
             if self.near_at is None:
                 self.near_at = self.ahead
             self.aligned = abs(y) <= self.args.centred_within
-            drive(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
+            self._forward(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
             return self._creeping(dt)
         if not self.aligned:
             self.missed += 1
@@ -418,14 +430,24 @@ class DriveOverBlock(ApproachBlock):
                 stop(ctx)
                 return Status.FAILURE
             return Status.RUNNING
-        drive(ctx, self.args.creep, 0.0)  # below the view now: straight on over it
+        self._forward(ctx, self._lined_up_speed(), 0.0)  # below the view now: straight on over it
         return self._creeping(dt)
+
+    def _lined_up_speed(self) -> float:
+        """Below the view: the approach speed while the block, by its last sighting and the creep
+        since, is more than `slow_within` short of where the channel takes it; the creep from there."""
+        left = self.target[0] - (self.crept - self.crept_when_seen) - CHANNEL_TAKES_AT_M
+        return self.args.speed if left > self.args.slow_within else self.args.creep
+
+    def _forward(self, ctx, speed: float, turn: float) -> None:
+        self.speed_now = speed
+        drive(ctx, speed, turn)
 
     def _creeping(self, dt: float) -> Status:
         """Count the creep; fail once it went past where the block was when it came near (the channel
         should have taken it by then: what was followed was no block, or the block was pushed aside)."""
         if self.aligned:
-            self.crept += self.args.creep * dt
+            self.crept += self.speed_now * dt
         if self.near_at is not None and self.crept > self.near_at + self.args.overshoot:
             stop(self.ctx)
             return Status.FAILURE
