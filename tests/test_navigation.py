@@ -515,3 +515,48 @@ def test_a_filter_made_by_the_mission_before_a_switch_goes_on_with_the_new_missi
     Engine(mission, hal, None, seed=0, prior_map=WALL_ROOM, duration_s=3, on_tick=tick).run()
     assert len({pf for pf, _ in seen}) == 1  # the same filter, its particles kept
     assert seen[5][1] is True and all(check for _, check in seen[5:])
+
+
+@pytest.mark.parametrize("side", [1, -1])
+def test_a_block_at_the_bumpers_corner_is_inside_what_the_robot_remembers_of_the_bump(tmp_path, side):
+    """A block too near to see, met by the front bumper's corner: the contacts cover the pressed
+    half out to the corner, so a replan goes round it (block-at-start 1055 met one by a corner in a
+    corridor ten times in 55 s: the one contact, mid-half, lay 11 cm from it)."""
+    from shelterbot.behaviours.leaves.access import block_memory
+    from shelterbot.maps.model import Block
+
+    mission = tmp_path / "bump.yaml"
+    mission.write_text(
+        """
+mission: bump
+robot: rss2015
+round: {duration_s: 10}
+blackboard:
+  pose: {type: pose, default: [1.0, 1.5, 0.0]}
+  collision: {type: bool}
+tree:
+  parallel:
+    policy: one
+    children:
+      - Drive: {forward: 0.1, seconds: 8}
+      - retry: {attempts: 200, child: DetectCollision}  # a failure is no bump yet: look again next tick
+"""
+    )
+    block = (1.0 + 0.19 + 0.1, 1.5 + side * 0.19)  # 10 cm ahead of the front corner, centred on it
+    arena = ArenaMap(
+        bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3),
+        start=Pose(x=1.0, y=1.5, theta=0.0),
+        blocks=[Block(x=block[0], y=block[1], colour="red")],
+    )
+    loaded = load_mission(mission)
+    hal = make_sim_hal(arena, loaded.robot, 0)
+
+    def localized(engine):  # the true pose stands in for the filter's
+        engine.board.set("pose", list(hal.world.pose))
+
+    engine = Engine(loaded, hal, None, prior_map=arena.prior(), on_tick=localized)
+    assert engine.run().outcome == "success"  # the bumper closed
+    bx, by = next(iter(hal.world.blocks.values())).body.position
+    squares = block_memory(engine.ctx).obstacles()
+    inside = [sq for sq in squares if min(x for x, _ in sq) <= bx <= max(x for x, _ in sq)]
+    assert any(min(y for _, y in sq) <= by <= max(y for _, y in sq) for sq in inside)
