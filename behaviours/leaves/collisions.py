@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.block_memory import BLOCK_HALF_M, CONTACT, SAME_BLOCK_M
+from ..skills.block_memory import CONTACT
 from ..skills.control import StallDetector
 from .access import block_memory, robot_profile
 from .driving import drive, driving, stop
@@ -50,27 +50,18 @@ class DetectCollision(Leaf):
 
     def _remember_contact(self, bump) -> None:
         """What the bumper touched (a loose block too near to see, or a wall's end the camera missed):
-        remember contacts along the whole pressed half, out to its corner, so that replanning goes
-        round it, not into it again."""
+        remember it as a contact at the middle of the pressed half, so that replanning goes round it,
+        not into it again."""
         pose = self.read("pose")
         if pose is None:
             return
         half = robot_profile(self.ctx).footprint_side / 2
         ahead = half + 0.03
+        side = 0.0 if bump.front_left and bump.front_right else (half / 2 if bump.front_left else -half / 2)
         x, y, th = pose
-        c, s = math.cos(th), math.sin(th)
-        contacts = [(x + ahead * c - side * s, y + ahead * s + side * c, CONTACT) for side in contact_sides(bump, half)]
-        block_memory(self.ctx).observe((x, y, th), contacts, self.ctx.clock.now(), 0.0)
-
-
-def contact_sides(bump, half: float) -> list[float]:
-    """Where across the front (left positive) to remember a contact: spread over the pressed half
-    or the whole front, out to the corner and a block's half beyond, spaced so that no two merge."""
-    reach = half + BLOCK_HALF_M
-    low = -reach if bump.front_right else 0.0
-    high = reach if bump.front_left else 0.0
-    n = max(1, int((high - low) / (SAME_BLOCK_M * 1.05)))
-    return [low + (k + 0.5) * (high - low) / n for k in range(n)]
+        cx = x + ahead * math.cos(th) - side * math.sin(th)
+        cy = y + ahead * math.sin(th) + side * math.cos(th)
+        block_memory(self.ctx).observe((x, y, th), [(cx, cy, CONTACT)], self.ctx.clock.now(), 0.0)
 
 
 MIN_TURN_RAD = 0.3  # a clear turn shorter than this is not worth making: stand still instead
