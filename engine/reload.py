@@ -73,14 +73,20 @@ class MissionWatcher:
         self.digest = _digest(self._contents)
         self._stamps = {f: _stamp(f) for f in self.files}
         self._hashed = time.monotonic()
+        self._settled = True  # the files' stamps held still since the last poll
 
     def poll(self) -> Reload | None:
-        """None while nothing changed; else the edit, loaded and checked (the same file twice: once)."""
+        """None while nothing changed; else the edit, loaded and checked (the same file twice: once).
+        A file whose stamp just changed is read one poll later, once it holds still: a save caught
+        half-written is not an edit."""
         stamps = {f: _stamp(f) for f in self.files}
         now = time.monotonic()
-        if stamps == self._stamps and now - self._hashed < RECHECK_S:
+        if stamps != self._stamps:
+            self._stamps, self._settled = stamps, False
             return None
-        self._stamps, self._hashed = stamps, now
+        if self._settled and now - self._hashed < RECHECK_S:
+            return None
+        self._settled, self._hashed = True, now
         contents = _contents(self.files)
         digest = _digest(contents)
         if digest == self.digest:

@@ -116,3 +116,22 @@ def test_sim_watch_says_what_it_watches(tmp_path):
     )
     assert done.returncode == 0 or done.returncode == 1, done.stderr
     assert "watching 1 mission file(s)" in done.stderr
+
+
+def test_a_save_caught_half_written_is_not_taken_for_an_edit(tmp_path):
+    """A poll between a save's truncation and its write (a busy machine in CI: 6 reloads for 5
+    saves) saw a file of another size: the watcher reads a changed file only once it holds still,
+    so the half-written one is never loaded and the finished save is, once."""
+    path = tmp_path / "mission.yaml"
+    path.write_text(MISSION)
+    watcher = MissionWatcher(path, load_mission(path))
+    edited = MISSION.replace("hello one", "hello two")
+    with path.open("w") as f:  # the save, stopped half-way
+        f.write(edited[: len(edited) // 2])
+        f.flush()
+        assert watcher.poll() is None  # just changed: wait for it to hold still
+        f.write(edited[len(edited) // 2 :])
+    assert watcher.poll() is None  # changed again: still waiting
+    change = watcher.poll()
+    assert change is not None and change.error is None and change.mission is not None
+    assert watcher.poll() is None
