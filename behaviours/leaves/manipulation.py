@@ -14,7 +14,7 @@ from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
 from .access import robot_profile
 from .driving import drive, stop
-from .places import TOWER_HALF_M, near_a_tower, tower_in_the_way, tower_places
+from .places import TOWER_HALF_M, cspace, near_a_tower, tower_in_the_way, tower_places
 
 
 class ArmPoseArgs(LeafArgs):
@@ -353,6 +353,7 @@ class DriveOverArgs(ApproachArgs):
 
 
 CHANNEL_TAKES_AT_M = 0.05  # a block is taken in once it is this far ahead of the robot's centre (and on its line)
+ESTIMATE_SLACK_M = 0.03  # how far off a near block's distance from the camera may be
 
 
 @register
@@ -419,6 +420,9 @@ class DriveOverBlock(ApproachBlock):
             if self.ahead >= self.args.blind_distance:
                 drive(ctx, self.args.speed if abs(math.atan2(y, x)) < 0.3 else 0.0, turn)
                 return Status.RUNNING
+            if self._base_would_meet_a_wall(x, y):
+                stop(ctx)  # a block this near a wall cannot pass under the base: ramming it only pushes it
+                return Status.FAILURE
             if self.near_at is None:
                 self.near_at = self.ahead
             self.aligned = abs(y) <= self.args.centred_within
@@ -432,6 +436,18 @@ class DriveOverBlock(ApproachBlock):
             return Status.RUNNING
         self._forward(ctx, self._lined_up_speed(), 0.0)  # below the view now: straight on over it
         return self._creeping(dt)
+
+    def _base_would_meet_a_wall(self, x: float, y: float) -> bool:
+        """Whether the bare base, where the channel would take in the block seen at (x, y) in the
+        robot's frame (`ESTIMATE_SLACK_M` nearer, for the estimate's error), overlaps a wall of
+        the robot's map."""
+        pose = self.read("pose")
+        if pose is None:
+            return False
+        heading = pose[2] + math.atan2(y, x)
+        run = math.hypot(x, y) - CHANNEL_TAKES_AT_M - ESTIMATE_SLACK_M
+        at = (pose[0] + run * math.cos(heading), pose[1] + run * math.sin(heading))
+        return not cspace(self.ctx).without_margin().valid(at[0], at[1], heading)
 
     def _lined_up_speed(self) -> float:
         """Below the view: the approach speed while the block, by its last sighting and the creep
