@@ -56,8 +56,10 @@ def test_a_block_in_a_corner_and_one_by_a_wall_are_both_collected(faults):
 
 @pytest.mark.parametrize("faults", [Faults(), NOISY], ids=["clean", "noisy"])
 def test_the_drive_over_robot_leaves_a_block_by_a_wall_alone_and_takes_the_free_ones(faults):
-    """A block 0.10 m from a wall cannot pass under a base 0.38 m wide: the drive-over robot does
-    not ram it again and again, and takes in the two free blocks before deploy time."""
+    """A block 0.10 m from a wall cannot pass under a base 0.38 m wide as it lies: the drive-over
+    robot tries it twice at most (a bump can push such a block clear: forbidding the try lost 5
+    walls of 100 on the bench), then leaves it alone, and takes in the two free blocks before
+    deploy time."""
     wall_block = (2.9, 1.5)
     arena = ArenaMap(
         bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=3),
@@ -85,5 +87,6 @@ def test_the_drive_over_robot_leaves_a_block_by_a_wall_alone_and_takes_the_free_
         pressed_before = pressed
 
     Engine(mission, hal, None, seed=2, duration_s=240.0, prior_map=arena.prior(), on_tick=watch).run()
-    assert len(bumps) <= 1, bumps
+    tries = [t for k, t in enumerate(bumps) if k == 0 or t - bumps[k - 1] > 5.0]  # a push presses it more than once
+    assert len(tries) <= 2, bumps
     assert 2 in taken and taken[2] < 180.0, taken  # deploy time is 60 s before the end

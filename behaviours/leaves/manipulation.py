@@ -12,7 +12,7 @@ from ...engine.registry import Leaf, LeafArgs, Status, arg, register
 from ..skills.arm import reach
 from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
-from .access import robot_map, robot_profile
+from .access import robot_profile
 from .driving import drive, stop
 from .places import TOWER_HALF_M, near_a_tower, tower_in_the_way, tower_places
 
@@ -353,7 +353,6 @@ class DriveOverArgs(ApproachArgs):
 
 
 CHANNEL_TAKES_AT_M = 0.05  # a block is taken in once it is this far ahead of the robot's centre (and on its line)
-ESTIMATE_SLACK_M = 0.03  # how far off a near block's distance from the camera may be
 
 
 @register
@@ -420,9 +419,6 @@ class DriveOverBlock(ApproachBlock):
             if self.ahead >= self.args.blind_distance:
                 drive(ctx, self.args.speed if abs(math.atan2(y, x)) < 0.3 else 0.0, turn)
                 return Status.RUNNING
-            if self._too_near_a_wall(x, y):
-                stop(ctx)  # it cannot pass under the base from any side: ramming it only pushes it
-                return Status.FAILURE
             if self.near_at is None:
                 self.near_at = self.ahead
             self.aligned = abs(y) <= self.args.centred_within
@@ -436,18 +432,6 @@ class DriveOverBlock(ApproachBlock):
             return Status.RUNNING
         self._forward(ctx, self._lined_up_speed(), 0.0)  # below the view now: straight on over it
         return self._creeping(dt)
-
-    def _too_near_a_wall(self, x: float, y: float) -> bool:
-        """Whether the block seen at (x, y) in the robot's frame lies nearer a wall of the robot's
-        map than the base's front reaches past a block it takes in, even head-on to the wall (less
-        `ESTIMATE_SLACK_M` for the camera's error)."""
-        pose = self.read("pose")
-        if pose is None:
-            return False
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        bx, by = pose[0] + c * x - s * y, pose[1] + s * x + c * y
-        beyond = robot_profile(self.ctx).footprint_side / 2 - CHANNEL_TAKES_AT_M - ESTIMATE_SLACK_M
-        return float(robot_map(self.ctx).walls_grid().clearance(bx, by)) < beyond
 
     def _lined_up_speed(self) -> float:
         """Below the view: the approach speed while the block, by its last sighting and the creep
