@@ -1,6 +1,6 @@
 """Hot reload (`run --watch`, `sim --watch`): the mission's files are watched, and a saved edit is
-validated; the engine puts a valid one in place of the running tree at the next tick boundary and
-reports an invalid one (file:line:col) while the old tree keeps running."""
+validated once the file holds still; the engine puts a valid one in place of the running tree at the
+next tick boundary and reports an invalid one (file:line:col) while the old tree keeps running."""
 
 from __future__ import annotations
 
