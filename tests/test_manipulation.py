@@ -266,12 +266,8 @@ tree:
     assert gap < 0.07  # side by side behind the robot: a one-block-high wall
 
 
-@pytest.mark.parametrize("realism", [0.0, 1.0])
-@pytest.mark.parametrize("offset", [0.03, -0.035])
-def test_the_drive_over_robot_lines_up_on_a_near_block_off_its_centre_line_and_takes_it_in(tmp_path, offset, realism):
-    """A block already near (inside the approach's blind distance) and 3-3.5 cm to one side, where
-    the channel's skirts would push it: the robot turns until it is centred and takes it in, and a
-    block farther off does not take its place as it slides below the view."""
+def _drive_over_one(tmp_path, arena, faults=None):
+    """One DriveOverBlock (25 s at most) on the drive-over robot in `arena`, seed 3: (result, engine, hal)."""
     mission = tmp_path / "drive_over.yaml"
     mission.write_text(
         """
@@ -285,11 +281,20 @@ tree:
   timeout: {seconds: 25, child: DriveOverBlock}
 """
     )
-    arena = room(blocks=[Block(x=1.56, y=1.5 + offset, colour="green"), Block(x=2.2, y=1.5 - 0.33, colour="blue")])
     loaded = load_mission(mission)
-    hal = make_sim_hal(arena, loaded.robot, 3, faults=Faults(camera_realism=realism))
+    hal = make_sim_hal(arena, loaded.robot, 3, faults=faults)
     engine = Engine(loaded, hal, None, seed=3, prior_map=arena.prior())
-    result = engine.run()
+    return engine.run(), engine, hal
+
+
+@pytest.mark.parametrize("realism", [0.0, 1.0])
+@pytest.mark.parametrize("offset", [0.03, -0.035])
+def test_the_drive_over_robot_lines_up_on_a_near_block_off_its_centre_line_and_takes_it_in(tmp_path, offset, realism):
+    """A block already near (inside the approach's blind distance) and 3-3.5 cm to one side, where
+    the channel's skirts would push it: the robot turns until it is centred and takes it in, and a
+    block farther off does not take its place as it slides below the view."""
+    arena = room(blocks=[Block(x=1.56, y=1.5 + offset, colour="green"), Block(x=2.2, y=1.5 - 0.33, colour="blue")])
+    result, engine, hal = _drive_over_one(tmp_path, arena, Faults(camera_realism=realism))
     assert result.outcome == "success", result
     assert hal.world.channel == ["green"] and engine.board.get("blocks_stored") == 1
 
@@ -297,24 +302,8 @@ tree:
 def test_the_drive_over_robot_drives_over_a_block_below_its_view_at_the_approach_speed(tmp_path):
     """Lined up on a block 0.9 m ahead, the robot creeps only while the block is in view and for the
     last `slow_within`: the channel takes it within 9 s (13.4 s before, creeping the whole way)."""
-    mission = tmp_path / "drive_over.yaml"
-    mission.write_text(
-        """
-mission: drive over one
-robot: drive_over
-round: {duration_s: 30}
-blackboard:
-  block_visible: {type: bool}
-  blocks_stored: {type: int}
-tree:
-  timeout: {seconds: 25, child: DriveOverBlock}
-"""
-    )
-    arena = room(blocks=[Block(x=1.9, y=1.5, colour="green")])
-    loaded = load_mission(mission)
-    hal = make_sim_hal(arena, loaded.robot, 3)
-    engine = Engine(loaded, hal, None, seed=3, prior_map=arena.prior())
-    assert engine.run().outcome == "success"
+    result, _, hal = _drive_over_one(tmp_path, room(blocks=[Block(x=1.9, y=1.5, colour="green")]))
+    assert result.outcome == "success"
     assert hal.world.channel == ["green"]
     took = next(t for t, text in hal.world.events if text.startswith("channel took"))
     assert took < 9.0

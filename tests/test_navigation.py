@@ -177,6 +177,15 @@ WALL_MISSIONS = {
 WALL_ROOM = ArenaMap(bounds=Bounds(xmin=0, ymin=0, xmax=3, ymax=2), start=Pose(x=1.5, y=1.0, theta=0.0))
 
 
+LOCALIZE_KEYS = """\
+  pose: {type: pose}
+  pose_cov: {type: list}
+  lost: {type: bool}
+  localization_lost_s: {type: float}
+  unmapped_obstacle: {type: bool}
+"""  # the blackboard keys Localize writes
+
+
 def _wall_mission(tmp_path, variant: str, duration_s: int) -> Path:
     """A mission file that runs one WALL_MISSIONS variant for `duration_s`."""
     mission = tmp_path / "wall.yaml"
@@ -186,12 +195,7 @@ mission: wall
 round: {{duration_s: {duration_s}}}
 blackboard:
   wall_state: {{type: str}}
-  pose: {{type: pose}}
-  pose_cov: {{type: list}}
-  lost: {{type: bool}}
-  localization_lost_s: {{type: float}}
-  unmapped_obstacle: {{type: bool}}
-tree:
+{LOCALIZE_KEYS}tree:
 """
         + WALL_MISSIONS[variant]
     )
@@ -239,12 +243,7 @@ def _beside_localization(tmp_path, duration_s: int, child: str) -> Path:
 mission: beside localization
 round: {{duration_s: {duration_s}}}
 blackboard:
-  pose: {{type: pose}}
-  pose_cov: {{type: list}}
-  lost: {{type: bool}}
-  localization_lost_s: {{type: float}}
-  unmapped_obstacle: {{type: bool}}
-  collision: {{type: bool}}
+{LOCALIZE_KEYS}  collision: {{type: bool}}
 tree:
   parallel:
     policy: all

@@ -13,7 +13,7 @@ from ..skills.arm import reach
 from ..skills.control import Pid
 from ..skills.grasp import SETTLE_US, Grasp, pose_target
 from .access import robot_profile
-from .driving import drive, stop
+from .driving import drive, driving, stop
 from .places import TOWER_HALF_M, near_a_tower, tower_in_the_way, tower_places
 
 
@@ -377,7 +377,6 @@ class DriveOverBlock(ApproachBlock):
         self.near_at: float | None = None  # the block's distance when it first came near
         self.target: tuple[float, float] | None = None  # where the block was last seen (robot frame)
         self.crept_when_seen = 0.0  # the creep count at that sighting
-        self.speed_now = 0.0  # the forward speed last commanded
 
     def _same_block(self, seen: list[tuple[float, float]]) -> tuple[float, float] | None:
         """The nearest block seen; once near, only the one followed, where it was or nearer (a blob
@@ -422,7 +421,7 @@ class DriveOverBlock(ApproachBlock):
             if self.near_at is None:
                 self.near_at = self.ahead
             self.aligned = abs(y) <= self.args.centred_within
-            self._forward(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
+            drive(ctx, self.args.creep if self.aligned else 0.0, turn)  # off the line: turn on the spot
             return self._creeping(dt)
         if not self.aligned:
             self.missed += 1
@@ -430,7 +429,7 @@ class DriveOverBlock(ApproachBlock):
                 stop(ctx)
                 return Status.FAILURE
             return Status.RUNNING
-        self._forward(ctx, self._lined_up_speed(), 0.0)  # below the view now: straight on over it
+        drive(ctx, self._lined_up_speed(), 0.0)  # below the view now: straight on over it
         return self._creeping(dt)
 
     def _lined_up_speed(self) -> float:
@@ -439,15 +438,11 @@ class DriveOverBlock(ApproachBlock):
         left = self.target[0] - (self.crept - self.crept_when_seen) - CHANNEL_TAKES_AT_M
         return self.args.speed if left > self.args.slow_within else self.args.creep
 
-    def _forward(self, ctx, speed: float, turn: float) -> None:
-        self.speed_now = speed
-        drive(ctx, speed, turn)
-
     def _creeping(self, dt: float) -> Status:
         """Count the creep; fail once it went past where the block was when it came near (the channel
         should have taken it by then: what was followed was no block, or the block was pushed aside)."""
         if self.aligned:
-            self.crept += self.speed_now * dt
+            self.crept += driving(self.ctx).commanded[0] * dt
         if self.near_at is not None and self.crept > self.near_at + self.args.overshoot:
             stop(self.ctx)
             return Status.FAILURE
