@@ -322,12 +322,12 @@ def test_a_hidden_wall_filling_the_view_is_an_unmapped_obstacle_not_a_lost_robot
     )
     pf.reset_at((1.0, 2.5, 0.0))
     flagged, lost = 0, []
-    for result in _drive_straight(hal, pf, 0.1, ticks=60):
+    for result in _drive_straight(hal, pf, 0.1, ticks=90):
         flagged += result.unmapped
         lost.append(pf.is_lost(hal.clock.now()))
     assert flagged >= 1
     assert not any(lost[:40])  # the 4 s the excuse lasts (the mapper, not run here, takes a second)
-    assert lost[-1]  # unmapped for longer, it stops being excused
+    assert lost[-1]  # unmapped for longer, it stops being excused (after 7.8 s: a correction every 6 cm)
     pose, _ = pf.estimate()
     assert math.hypot(pose[0] - hal.world.pose[0], pose[1] - hal.world.pose[1]) < 0.1
 

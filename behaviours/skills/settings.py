@@ -39,8 +39,8 @@ class LocalizationParams(BaseModel):
     obstacle_excuse_s: float = Field(
         4.0, ge=0, description="misses in one direction count as an unmapped obstacle, not lost, this long"
     )
-    update_min_m: float = Field(0.03, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
-    update_min_rad: float = Field(0.05, ge=0, description="or this much turning (update_min_a)")
+    update_min_m: float = Field(0.06, ge=0, description="correct only after this much travel (AMCL's update_min_d)")
+    update_min_rad: float = Field(0.1, ge=0, description="or this much turning (update_min_a)")
     global_check: bool = Field(True, description="when the pose is in doubt, search the whole map alongside")
     doubt_unexplained: float = Field(
         0.5, gt=0, le=1, description="a share of unexplained beams in one update above this puts the pose in doubt"
