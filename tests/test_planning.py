@@ -308,6 +308,58 @@ def test_rrt_refuses_a_goal_walled_off_from_the_start_without_spending_its_budge
     assert not tried.ok and tried.reason == "no path within the time budget"
 
 
+def count_rrt_iterations(monkeypatch) -> list[int]:
+    """OMPL's termination checks from here on, one a planner iteration, counted in the list's one item."""
+    from ompl import base as ob
+
+    counted, real = [0], ob.PlannerTerminationCondition
+
+    def counting(check):
+        def step() -> bool:
+            counted[0] += 1
+            return check()
+
+        return real(step)
+
+    monkeypatch.setattr(ob, "PlannerTerminationCondition", counting)
+    return counted
+
+
+def test_rrt_stops_at_a_quarter_of_its_budget_once_the_grid_search_finds_no_way(monkeypatch):
+    """A plan the free-cell check lets through but no path can make: RRT stops after
+    `grid_check_after` iterations when BFS, asked then, finds no way, and BFS's answer is the
+    fallback's, searched once (such plans were most of a round's planning time)."""
+    from shelterbot.behaviours.skills import planning
+
+    monkeypatch.setattr(planning, "may_join", lambda *a, **k: True)
+    searches = []
+    real_search = planning._bfs_where_it_can_reach
+    monkeypatch.setattr(planning, "_bfs_where_it_can_reach", lambda *a: searches.append(a) or real_search(*a))
+    iterations = count_rrt_iterations(monkeypatch)
+    cspace = CSpace(OccupancyGrid.from_map(split_arena(door=0.0), include_hidden=False), SIDE)
+    config = PlannerConfig(algorithm="rrt", iterations=4000, grid_check_after=1000)
+    result = plan(cspace, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=1)
+    assert not result.ok
+    assert result.reason == "rrt: no path found before BFS ruled one out; bfs: the goal is not reachable on the grid"
+    assert iterations[0] == 1000 and len(searches) == 1
+    iterations[0] = 0
+    spent = plan(cspace, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config.model_copy(update={"grid_check_after": 0}), seed=1)
+    assert not spent.ok and "rrt: no path within the time budget" in spent.reason and iterations[0] > 4000
+
+
+def test_a_plan_rrt_makes_through_a_door_is_not_stopped_by_the_grid_check(monkeypatch):
+    """Through a door a few cm wider than the footprint, RRT's own path is kept, with or without the check."""
+    iterations = count_rrt_iterations(monkeypatch)
+    door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
+    paths = []
+    for check_after in (0, 1, 5000):
+        config = PlannerConfig(algorithm="rrt", grid_check_after=check_after)
+        result = plan(door, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=2)
+        assert result.ok and result.planner == "rrt", result.reason
+        paths.append(result.path)
+    assert paths[0] == paths[1] == paths[2] and iterations[0] > 3
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_free_cell_check_never_refuses_a_plan_rrt_can_make(monkeypatch, seed):
     """Through a door a few cm wider than the footprint, and between random poses of the bundled

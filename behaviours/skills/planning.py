@@ -7,10 +7,11 @@ truth. Both planners return waypoints (x, y, theta).
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,9 +64,17 @@ def _headings(points: list[tuple[float, float]], start_theta: float, goal_theta:
     return out
 
 
-def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: int = 0) -> PlanResult:
+def plan_rrt(
+    cspace: CSpace,
+    start: Pose,
+    goal: Pose,
+    config: PlannerConfig,
+    seed: int = 0,
+    hopeless: Callable[[], bool] | None = None,
+) -> PlanResult:
     """RRT (or RRTConnect, RRT*) in SE(2) through OMPL's Python bindings; the returned path is
-    checked densely here as well, since OMPL checks motions only at discrete steps."""
+    checked densely here as well, since OMPL checks motions only at discrete steps. Still unsolved
+    after `config.grid_check_after` iterations, the plan ends there if `hopeless()` says so."""
     import time
 
     t0 = time.perf_counter()
@@ -92,10 +101,16 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
     setup.setPlanner(planner)
     reason = "no path within the time budget"
     budget = [int(config.iterations)]
+    check_at = int(config.iterations) - config.grid_check_after if hopeless and config.grid_check_after else None
+    given_up = [False]
 
     def out_of_iterations() -> bool:
         # counted, not timed, so that a plan is the same on any machine; wall time only as a backstop
         budget[0] -= 1
+        if budget[0] == check_at and hopeless():
+            budget[0] = -1
+            given_up[0] = True
+            return True
         return budget[0] < 0 or time.perf_counter() - t0 > 5 * config.time_budget_s
 
     for _attempt in range(5):  # OMPL checks motions at steps; a path the dense check refuses is solved again
@@ -104,7 +119,7 @@ def plan_rrt(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, see
         setup.clear()
         solved = setup.solve(ob.PlannerTerminationCondition(out_of_iterations))
         if not solved or not setup.haveExactSolutionPath():
-            reason = "no path within the time budget"
+            reason = "no path found before BFS ruled one out" if given_up[0] else "no path within the time budget"
             break
         if config.simplify:
             setup.simplifySolution()
@@ -296,10 +311,13 @@ def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: i
         return PlanResult(None, config.algorithm, 0.0, "the goal collides at every heading")
     if config.algorithm == "bfs":
         return _bfs_where_it_can_reach(cspace, start, goal, config)
-    result = plan_rrt(cspace, start, goal, config, seed)
-    if result.ok or not config.fallback_bfs:
+    if not config.fallback_bfs:
+        return plan_rrt(cspace, start, goal, config, seed)
+    grid = functools.cache(lambda: _bfs_where_it_can_reach(cspace, start, goal, config))
+    result = plan_rrt(cspace, start, goal, config, seed, hopeless=lambda: "not reachable" in grid().reason)
+    if result.ok:
         return result
-    fallback = _bfs_where_it_can_reach(cspace, start, goal, config)
+    fallback = grid()
     why = f"{config.algorithm}: {result.reason}" + (f"; bfs: {fallback.reason}" if fallback.reason else "")
     return PlanResult(fallback.path, "bfs", result.seconds + fallback.seconds, why)
 

@@ -63,6 +63,9 @@ class PlannerConfig(BaseModel):
         json_schema_extra={"unit": "s"},
     )
     iterations: int = Field(20000, ge=1, description="OMPL planner iterations (counted, so plans repeat)")
+    grid_check_after: int = Field(
+        5000, ge=0, description="RRT still unsolved after this many iterations stops if BFS finds no way (0: never)"
+    )
     goal_tolerance_m: float = Field(0.05, gt=0)
     check_step_m: float = Field(0.025, gt=0, description="OMPL's motion checking step; under the C-space margin")
     simplify: bool = True
