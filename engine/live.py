@@ -5,8 +5,9 @@ Messages carry the run's clock (the simulated one in `sim`), which the server al
 client that subscribes late is sent what it needs to draw the present at once: the tree, the robot
 profile, the arena, every node's current status, the whole blackboard, the run's events and the
 newest log lines; the status and blackboard snapshots go again with the run's messages for a
-second after, in case the first copies were lost. (The SDK logs these to every subscriber of the channel, so a client
-already subscribed may get them more than once.)
+second after, in case the first copies were lost, and at least once a second in any case. (The
+SDK logs these to every subscriber of the channel, so a client already subscribed may get them
+more than once.)
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from .trace_read import TOPIC_BLACKBOARD, TOPIC_EVENTS, TOPIC_LOG, TOPIC_STATUS,
 DEFAULT_PORT = 8765
 DRAIN_S = 0.25
 RESEND_FOR_S, RESEND_EVERY_S = 1.0, 0.1  # after a subscription, send its snapshot again this long, this often
+SNAPSHOT_EVERY_S = 1.0  # and whatever the subscriptions, the status and blackboard snapshots go at least this often
+_SNAPSHOTS = (TOPIC_STATUS, TOPIC_BLACKBOARD)
 _FIRST_AND_LAST = (TOPIC_TREE, "/robot/profile", "/sim/scene")  # the scene's first message is the arena
 _RECENT = {TOPIC_EVENTS: 1000, TOPIC_LOG: 200}  # the newest so many of these
 
@@ -66,6 +69,7 @@ class _Latest:
         self.status: dict[str, Any] = {}
         self.board: dict[str, Any] = {"values": {}, "types": {}}
         self.pending: dict[str, tuple[float, float]] = {}  # topic -> (resend until, next resend), `resend_later`
+        self.next_snapshot = {topic: 0.0 for topic in _SNAPSHOTS}  # topic -> when its snapshot is due again
 
     def remember(self, topic: str, channel: Any, payload: Any, stamp: int) -> None:
         with self.lock:
@@ -95,24 +99,30 @@ class _Latest:
         """Send `topic`'s present again with the run's messages, every RESEND_EVERY_S for RESEND_FOR_S,
         if it is a full snapshot (the status, the blackboard: more copies are harmless): the SDK may call
         `on_subscribe` before the new subscription takes messages, which loses what it sends."""
-        if topic in (TOPIC_STATUS, TOPIC_BLACKBOARD):
+        if topic in _SNAPSHOTS:
             now = time.monotonic()
             with self.lock:
                 self.pending[topic] = (now + RESEND_FOR_S, now)
 
     def take_pending(self) -> list[tuple[Any, Any, int]]:
-        if not self.pending:  # every message of a live run passes here: no lock when nothing waits
-            return []
+        """The snapshots due now: those `resend_later` asked for, and any not sent for SNAPSHOT_EVERY_S
+        (a run in a steady phase changes no status, and a subscriber whose first copies were lost
+        would otherwise wait for a change)."""
         now = time.monotonic()
+        if not self.pending and now < min(self.next_snapshot.values()):  # the common case: no lock
+            return []
         with self.lock:
-            due = sorted(topic for topic, (_, at) in self.pending.items() if now >= at)
+            due = {topic for topic, (_, at) in self.pending.items() if now >= at}
             for topic in due:
                 until, _ = self.pending[topic]
                 if now + RESEND_EVERY_S < until:
                     self.pending[topic] = (until, now + RESEND_EVERY_S)
                 else:
                     del self.pending[topic]
-        return [message for topic in due for message in self.for_subscriber(topic)]
+            due |= {topic for topic, at in self.next_snapshot.items() if now >= at and topic in self.kept}
+            for topic in due:
+                self.next_snapshot[topic] = now + SNAPSHOT_EVERY_S
+        return [message for topic in sorted(due) for message in self.for_subscriber(topic)]
 
     def for_subscriber(self, topic: str) -> list[tuple[Any, Any, int]]:
         with self.lock:

@@ -22,10 +22,13 @@ def live_round():
     proc, url = _start_live("--duration", "600", "--seed", "3")
     topics = {"/shelterbot/status", "/shelterbot/tree", "/localization/pose", "/log"}
     try:
-        # 30 poses come in 3 s of a round; the bound leaves a round slowed by other work on the machine time
-        messages = receive(
-            url, topics, until=lambda got: sum(m.topic == "/localization/pose" for m in got) >= 30, seconds=60
-        )
+        # 30 poses come in 3 s of a round, and a status snapshot within a second of wall time; the bound
+        # leaves a round slowed by other work on the machine time
+        def enough(got) -> bool:
+            poses = sum(m.topic == "/localization/pose" for m in got)
+            return poses >= 30 and any(m.topic == "/shelterbot/status" for m in got)
+
+        messages = receive(url, topics, until=enough, seconds=60)
     finally:
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=60)  # stderr joined stdout
@@ -75,3 +78,28 @@ def test_a_port_in_use_is_one_clear_error():
             timeout=60,
         )
     assert done.returncode == 2 and "cannot serve there" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_the_status_and_blackboard_snapshots_go_at_least_once_a_second_in_a_steady_run(monkeypatch):
+    """A run whose statuses stop changing sends no status message of its own: a subscriber whose
+    first snapshot was lost (the SDK may take a subscription after calling on_subscribe) must still
+    get one. CI lost it once in a round that drove one long path: 30 poses and no status."""
+    from shelterbot.engine import live
+
+    clock = [100.0]
+    monkeypatch.setattr(live.time, "monotonic", lambda: clock[0])
+    latest = live._Latest()
+    status = {"tick": 0, "tree": 0, "full": True, "status": {"0": "running"}, "ticked": [0]}
+    latest.remember("/shelterbot/status", "status channel", json.dumps(status).encode(), 0)
+    latest.remember("/shelterbot/blackboard", "board channel", json.dumps({"tick": 0, "values": {}, "types": {}}), 0)
+
+    def sent() -> list[str]:
+        return [channel for channel, _payload, _stamp in latest.take_pending()]
+
+    assert sent() == ["board channel", "status channel"]
+    clock[0] += 0.5
+    assert sent() == []
+    clock[0] += 0.6
+    snapshots = latest.take_pending()
+    assert [channel for channel, _, _ in snapshots] == ["board channel", "status channel"]
+    assert json.loads(snapshots[1][1])["full"] and json.loads(snapshots[1][1])["status"] == {"0": "running"}
