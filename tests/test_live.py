@@ -83,7 +83,7 @@ def test_a_port_in_use_is_one_clear_error():
 def test_the_status_and_blackboard_snapshots_go_at_least_once_a_second_in_a_steady_run(monkeypatch):
     """A run whose statuses stop changing sends no status message of its own: a subscriber whose
     first snapshot was lost (the SDK may take a subscription after calling on_subscribe) must still
-    get one. CI lost it once in a round that drove one long path: 30 poses and no status."""
+    get one (CI once got 30 poses and no status)."""
     from shelterbot.engine import live
 
     clock = [100.0]

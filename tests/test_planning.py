@@ -348,16 +348,22 @@ def test_rrt_stops_at_a_quarter_of_its_budget_once_the_grid_search_finds_no_way(
 
 
 def test_a_plan_rrt_makes_through_a_door_is_not_stopped_by_the_grid_check(monkeypatch):
-    """Through a door a few cm wider than the footprint, RRT's own path is kept, with or without the check."""
-    iterations = count_rrt_iterations(monkeypatch)
+    """Through a door a few cm wider than the footprint, RRT's own path is kept, with or without the
+    check: asked after one iteration, BFS finds the way, and RRT goes on as if never asked."""
+    from shelterbot.behaviours.skills import planning
+
+    searches = []
+    real_search = planning._bfs_where_it_can_reach
+    monkeypatch.setattr(planning, "_bfs_where_it_can_reach", lambda *a: searches.append(a) or real_search(*a))
     door = CSpace(OccupancyGrid.from_map(split_arena(door=SIDE + 0.1), include_hidden=False), SIDE, margin=0.0)
-    paths = []
+    paths, asked = [], []
     for check_after in (0, 1, 5000):
         config = PlannerConfig(algorithm="rrt", grid_check_after=check_after)
         result = plan(door, (0.6, 1.5, 0.0), (2.4, 1.5, 0.0), config, seed=2)
         assert result.ok and result.planner == "rrt", result.reason
         paths.append(result.path)
-    assert paths[0] == paths[1] == paths[2] and iterations[0] > 3
+        asked.append(len(searches))
+    assert paths[0] == paths[1] == paths[2] and asked == [0, 1, 1]  # BFS was asked in the second plan only
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

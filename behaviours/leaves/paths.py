@@ -72,10 +72,10 @@ class PlanPath(Leaf):
         """When the grid search finds the goal out of reach but the prior map (with the towers) has
         a way, the walls the robot mapped close it, and one mapped from a wrong pose is not there:
         forget them all (the real ones are seen and mapped again). Whether it forgot any."""
-        from ..skills.planning import in_mask, nearest_valid, reachable_cells
+        from ..skills.planning import NOT_REACHABLE, in_mask, nearest_valid, reachable_cells
 
         rmap = robot_map(self.ctx)
-        if "not reachable" not in reason or not rmap.segments:
+        if NOT_REACHABLE not in reason or not rmap.segments:
             return False
         prior = footprint_cspace(self.ctx, rmap.without_mapped_walls())
         start = pose if prior.valid(*pose) else nearest_valid(prior, tuple(pose))

@@ -36,6 +36,9 @@ from .settings import PlannerConfig
 Pose = tuple[float, float, float]
 
 
+NOT_REACHABLE = "the goal is not reachable on the grid"  # BFS's answer when no grid path joins start and goal
+
+
 @dataclass(frozen=True)
 class PlanResult:
     path: list[Pose] | None
@@ -217,7 +220,7 @@ def _bfs_where_it_can_reach(cspace: CSpace, start: Pose, goal: Pose, config: Pla
     neighbouring cell centres, and from the start or to the goal up to 1.5 diagonals (2.2 cells)."""
     hop = 2.2 * config.bfs_resolution_m
     if not may_join(cspace, start[:2], goal[:2], max(config.goal_tolerance_m, hop), hop):
-        return PlanResult(None, "bfs", 0.0, "the goal is not reachable on the grid")
+        return PlanResult(None, "bfs", 0.0, NOT_REACHABLE)
     return plan_bfs(cspace, start, goal, config)
 
 
@@ -243,7 +246,7 @@ def plan_bfs(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig) -> 
     parent = np.empty(rows * cols * 8, np.int64)
     end = _bfs(valid, si * cols + sj, start_dir, gi * cols + gj, parent)
     if end < 0:
-        return PlanResult(None, "bfs", time.perf_counter() - t0, "the goal is not reachable on the grid")
+        return PlanResult(None, "bfs", time.perf_counter() - t0, NOT_REACHABLE)
     cells = []
     state = end
     while state != -1:
@@ -314,7 +317,7 @@ def plan(cspace: CSpace, start: Pose, goal: Pose, config: PlannerConfig, seed: i
     if not config.fallback_bfs:
         return plan_rrt(cspace, start, goal, config, seed)
     grid = functools.cache(lambda: _bfs_where_it_can_reach(cspace, start, goal, config))
-    result = plan_rrt(cspace, start, goal, config, seed, hopeless=lambda: "not reachable" in grid().reason)
+    result = plan_rrt(cspace, start, goal, config, seed, hopeless=lambda: grid().reason == NOT_REACHABLE)
     if result.ok:
         return result
     fallback = grid()
