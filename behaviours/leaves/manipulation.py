@@ -9,9 +9,8 @@ from typing import Literal
 
 from ...engine.context import need
 from ...engine.registry import Leaf, LeafArgs, Status, arg, register
-from ..skills.arm import reach
 from ..skills.control import Pid
-from ..skills.grasp import SETTLE_US, Grasp, pose_target
+from ..skills.grasp import Grasp, pose_pulses, pose_target, settled
 from .access import robot_profile
 from .driving import drive, driving, stop
 from .places import TOWER_HALF_M, near_a_tower, tower_in_the_way, tower_places
@@ -35,26 +34,18 @@ class MoveArm(Leaf):
 
     def start(self) -> None:
         arm = robot_profile(self.ctx).arm
-        x, z = pose_target(arm, self.args.pose)
-        self.pulses = reach(arm, x, z)
         device = need(self.ctx.devices.arm, "arm")
-        current = device.read().gripper_us
-        self.gripper = {"open": arm.gripper_open_us, "closed": arm.gripper_closed_us, "keep": current}[
+        gripper = {"open": arm.gripper_open_us, "closed": arm.gripper_closed_us, "keep": device.read().gripper_us}[
             self.args.gripper
         ]
-        if self.pulses is not None:
-            device.command(self.pulses.shoulder_us, self.pulses.elbow_us, self.gripper)
+        self.target = pose_pulses(arm, self.args.pose, gripper)
+        if self.target is not None:
+            device.command(*self.target)
 
     def step(self) -> Status:
-        if self.pulses is None:
+        if self.target is None:
             return Status.FAILURE
-        state = need(self.ctx.devices.arm, "arm").read()
-        done = (
-            abs(state.shoulder_us - self.pulses.shoulder_us) < SETTLE_US
-            and abs(state.elbow_us - self.pulses.elbow_us) < SETTLE_US
-            and abs(state.gripper_us - self.gripper) < SETTLE_US
-        )
-        return Status.SUCCESS if done else Status.RUNNING
+        return Status.SUCCESS if settled(need(self.ctx.devices.arm, "arm").read(), self.target) else Status.RUNNING
 
 
 class ApproachArgs(LeafArgs):

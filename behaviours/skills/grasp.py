@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Literal
 
-from ...hal.interfaces import Arm
+from ...hal.interfaces import Arm, ArmState
 from ...hal.profiles import ArmSpec
 from .arm import reach
 
@@ -24,6 +24,18 @@ GraspEvent = Literal["running", "lifted", "dropped", "released"]
 def pose_target(arm: ArmSpec, name: str) -> tuple[float, float]:
     """The gripper tip's target (x forward, z up, robot frame, m) for a named pose."""
     return (arm.funnel_x, arm.funnel_z) if name == "funnel" else POSES[name]
+
+
+def pose_pulses(arm: ArmSpec, name: str, gripper_us: float) -> tuple[float, float, float] | None:
+    """The (shoulder, elbow, gripper) pulses of a named pose, or None when it is out of the arm's reach."""
+    p = reach(arm, *pose_target(arm, name))
+    return None if p is None else (p.shoulder_us, p.elbow_us, gripper_us)
+
+
+def settled(state: ArmState, target: tuple[float, float, float]) -> bool:
+    """Whether every servo reads back within SETTLE_US of its target (shoulder, elbow, gripper)."""
+    got = (state.shoulder_us, state.elbow_us, state.gripper_us)
+    return all(abs(a - b) < SETTLE_US for a, b in zip(got, target, strict=True))
 
 
 class Grasp:
@@ -47,9 +59,7 @@ class Grasp:
 
     def arrived(self) -> bool:
         """Whether every servo reads back within SETTLE_US of its command."""
-        s = self.arm.read()
-        got = (s.shoulder_us, s.elbow_us, s.gripper_us)
-        return all(abs(a - b) < SETTLE_US for a, b in zip(got, self.target, strict=True))
+        return settled(self.arm.read(), self.target)
 
     def step(self, now: float, holding: Callable[[], bool]) -> GraspEvent:
         if not self.arrived() or now - self.stage_t < (self.hold_s if self.stage == 0 else 0.0):
