@@ -2,7 +2,6 @@
 sequence, the flipper, and the tower's release with the design document's loads."""
 
 import math
-import re
 from pathlib import Path
 
 import pytest
@@ -35,52 +34,6 @@ def test_visual_servoing_picks_up_a_block_1_m_ahead_at_20_degrees():
     assert world.hopper.columns == [["red"], []]  # in the column flipper A selects
     assert engine.board.get("blocks_stored") == 1 and engine.board.get("column_counts") == [1, 0]
     assert engine.board.get("flipper") == "B"  # changed side after the release
-
-
-def _recorded_arm_commands(hal) -> list[tuple[float, float, float]]:
-    """(time, robot x, robot speed) at each arm command, from now on."""
-    arm, commands = hal.devices["arm"], []
-
-    def command(shoulder, elbow, gripper, _command=arm.command):
-        commands.append((hal.world.time, hal.world.pose[0], math.hypot(*hal.world.body.velocity)))
-        _command(shoulder, elbow, gripper)
-
-    arm.command = command
-    return commands
-
-
-def test_the_arm_goes_down_once_the_robot_is_aligned_and_driving_on():
-    """The document's order, servo, arm, forward: the arm stays stowed while the robot aligns on the
-    block and goes down as it drives on (collect_one.yaml has no MoveArm before the approach)."""
-    arena = room(blocks=[Block(x=2.2, y=1.5, colour="red")])
-    mission = load_mission(EXAMPLES / "collect_one.yaml")
-    hal = make_sim_hal(arena, mission.robot, 0)
-    commands = _recorded_arm_commands(hal)
-    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior())
-    assert engine.run().outcome == "success"
-    assert hal.world.hopper.columns == [["red"], []]
-    _, x, speed = commands[0]  # the ready pose, before the grasp's
-    assert 2.2 - x < 0.6  # aligned: the block within the blind distance
-    assert speed > 0.03  # on the move, not standing still for the arm
-
-
-@pytest.mark.parametrize("localized", [False, True])
-def test_the_creep_waits_for_a_slow_arm_to_come_down(tmp_path, localized):
-    """With an arm ten times slower than the profile's, starting stowed, the robot would reach the
-    block with the jaws still up and push it with the base: it stands until the arm is down, then
-    takes it (with a pose estimate, after driving the blind part's first stretch)."""
-    arena = room(blocks=[Block(x=2.2, y=1.5, colour="red")])
-    text = SERVO_PAST_A_TOWER if localized else (EXAMPLES / "collect_one.yaml").read_text()
-    text = text.replace("- MoveArm: {pose: ready, gripper: open}", "- MoveArm: {pose: stow}")
-    text = re.sub(r"( *)- DetectBlocks\n", r"\1- MoveArm: {pose: stow}\n\1- DetectBlocks\n", text, count=1)
-    path = tmp_path / "slow_arm.yaml"
-    path.write_text(text)
-    mission = load_mission(path)
-    hal = make_sim_hal(arena, mission.robot, 0)
-    hal.world.arm.spec = hal.world.arm.spec.model_copy(update={"max_rate": 0.3})
-    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior())
-    assert engine.run().outcome == "success"
-    assert hal.world.hopper.columns == [["red"], []]
 
 
 DRIVE_ON_AFTER_A_BLOCK = """

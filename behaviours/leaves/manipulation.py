@@ -68,18 +68,17 @@ class ApproachBlockArgs(ApproachArgs):
 @register
 class ApproachBlock(Leaf):
     """Visual servoing, the document's two states: Align With Block (PID on the blob's bearing while
-    approaching slowly) and Block Aligned (the arm goes down to `ready`, jaws open, while the robot
-    drives straight on at the approach speed by the pose estimate, then creeps once the arm is down,
-    until the gripper's bump switch closes). Runs; succeeds on the switch; fails when the block is
-    lost from view before it was aligned, when a front bumper closes first, when the ready pose is out
-    of the arm's reach, or when driving on would hit a tower released beside the block. Put a timeout
-    round it."""
+    approaching slowly) and Block Aligned (straight on, the block now below the camera's view, at the
+    approach speed by the pose estimate and then creeping, until the gripper's bump switch closes). Runs;
+    succeeds on the switch; fails when the block is lost from view before it was aligned, when a
+    front bumper closes first, or when driving on would hit a tower released beside the block. Put
+    a timeout round it."""
 
     kind = "ApproachBlock"
     Args = ApproachBlockArgs
     optional_reads = {"pose": "pose"}
     writes = {"block_visible": "bool"}
-    capabilities = frozenset({"camera", "drive", "arm", "gripper"})
+    capabilities = frozenset({"camera", "drive", "gripper"})
     category = "manipulation"
 
     uses_gripper = True
@@ -92,7 +91,6 @@ class ApproachBlock(Leaf):
         self.ahead = 0.0  # the block's distance ahead when last seen (m)
         self.aligned_at: tuple[float, float] | None = None  # where the robot was when it aligned
         self.to_jaws = 0.0  # the block's distance ahead of the open jaws then (m)
-        self.arm_target: tuple[float, float, float] | None = None  # the ready pose's pulses, once commanded
 
     def _tower_ahead(self, distance: float) -> bool:
         pose = self.read("pose")
@@ -103,28 +101,12 @@ class ApproachBlock(Leaf):
 
     def _blind_speed(self) -> float:
         """The aligned robot's speed: the approach speed while, by the pose estimate since it aligned,
-        the block is more than `slow_within` short of the open jaws; from there the creep once the
-        arm is down (standing still until then), and the creep without a pose."""
+        the block is more than `slow_within` short of the open jaws; the creep from there, or without a pose."""
         pose = self.read("pose")
         if pose is None or self.aligned_at is None:
-            return self.args.creep if self._arm_down() else 0.0
+            return self.args.creep
         left = self.to_jaws - math.hypot(pose[0] - self.aligned_at[0], pose[1] - self.aligned_at[1])
-        if left > self.args.slow_within:
-            return self.args.speed
-        return self.args.creep if self._arm_down() else 0.0
-
-    def _lower_arm(self) -> bool:
-        """The document's order, servo, arm, forward: the gripper to `ready`, jaws open. Whether the
-        pose is in the arm's reach."""
-        arm = robot_profile(self.ctx).arm
-        self.arm_target = pose_pulses(arm, "ready", arm.gripper_open_us)
-        if self.arm_target is None:
-            return False
-        need(self.ctx.devices.arm, "arm").command(*self.arm_target)
-        return True
-
-    def _arm_down(self) -> bool:
-        return self.arm_target is not None and settled(need(self.ctx.devices.arm, "arm").read(), self.arm_target)
+        return self.args.speed if left > self.args.slow_within else self.args.creep
 
     def step(self) -> Status:
         ctx = self.ctx
@@ -160,9 +142,6 @@ class ApproachBlock(Leaf):
         turn = self.pid(bearing, dt)
         near = self.ahead < self.args.blind_distance
         if near and abs(bearing) < self.args.aligned_within:
-            if not self._lower_arm():
-                stop(ctx)
-                return Status.FAILURE
             self.aligned = True
             pose = self.read("pose")
             self.aligned_at = None if pose is None else (pose[0], pose[1])

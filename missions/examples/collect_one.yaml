@@ -22,10 +22,11 @@ tree:
     children:
       - DetectBlocks
       - log: "a {block_colour} block {block_distance} m away"
+      - MoveArm: {pose: ready, gripper: open}
       - timeout:
           seconds: 25
           child:
-            ApproachBlock  # lowers the arm, jaws open, once aligned
+            ApproachBlock
       - GraspBlock
       - log: "{blocks_stored} block(s) stored, columns {column_counts}"
       - MoveArm: {pose: stow}

@@ -15,14 +15,14 @@ subtrees:
   block collection:
     description: >-
       The document's Block Collection: (a far block: first drive with the planner to face it from
-      a short way off), align with the block in view, lower the arm as the robot drives on and creep
-      up until the gripper's switch closes, grasp, drop it into the hopper (`hopper flipper`, beside
-      the tasks, switches the flipper).
+      a short way off), align with the block in view, creep up until the gripper's switch closes,
+      grasp, drop it into the hopper (`hopper flipper`, beside the tasks, switches the flipper).
     tree:
       sequence:
         name: block collection
         children:
           - subtree: get near the block
+          - MoveArm: {pose: ready, gripper: open}
           - timeout:
               seconds: 25
               child: ApproachBlock
