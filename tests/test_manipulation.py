@@ -36,6 +36,49 @@ def test_visual_servoing_picks_up_a_block_1_m_ahead_at_20_degrees():
     assert engine.board.get("flipper") == "B"  # changed side after the release
 
 
+def test_an_approach_that_drives_past_where_the_block_should_be_gives_up():
+    """The block goes (pushed aside, say) as the robot aligns on it: blind below the view, the robot
+    gives up once it has driven `overshoot` past where the jaws should have met it, not at the 25 s
+    timeout round the approach (a blind creep of 1.1 m until the timeout: traced, arena 1007)."""
+    arena = room(blocks=[Block(x=2.2, y=1.5, colour="red")])
+    mission = load_mission(EXAMPLES / "collect_one.yaml")
+    hal = make_sim_hal(arena, mission.robot, 0)
+    aligned = []
+
+    def watch(engine):
+        if not aligned and hal.world.pose[0] > 2.2 - 0.6:  # within the blind distance: about to align
+            aligned.append(hal.world.time)
+            for block in list(hal.world.blocks.values()):
+                hal.world.remove_block(block)
+
+    engine = Engine(mission, hal, None, seed=0, prior_map=arena.prior(), on_tick=watch)
+    result = engine.run()
+    assert result.outcome == "failure"
+    assert result.time_s - aligned[0] < 12.0
+    assert hal.world.pose[0] < 2.2 - 0.30 + 0.15 + 0.05  # no further than the overshoot, and a tick's stop
+
+
+def test_a_remembered_block_by_the_goal_is_planned_round_unless_the_goal_itself_would_touch_it(tmp_path):
+    """A block 0.33 m from the goal, clear of the base there, stays in the map the path is planned
+    in (left out, the path to the goal ran through it); one the base at the goal would overlap is
+    left out, so that the goal stays reachable."""
+    from shelterbot.behaviours.leaves.access import block_memory
+    from shelterbot.behaviours.leaves.places import cspace_with_blocks
+
+    path = tmp_path / "still.yaml"
+    path.write_text("mission: stand still\nrobot: rss2015\ntree:\n  Drive: {seconds: 0.1}\n")
+    mission = load_mission(path)
+    engine = Engine(mission, make_sim_hal(room(), mission.robot, 0), None, seed=0, prior_map=room().prior())
+    engine.run()
+    ctx = engine.ctx
+    block_memory(ctx).observe((0.0, 0.0, 0.0), [(2.0, 1.5, "red")], 0.0, 0.0)
+    start = (1.0, 1.5, 0.0)
+    beside = cspace_with_blocks(ctx, start, (2.0, 1.83, 0.0))
+    assert beside.valid(2.0, 1.83, 0.0) and not beside.valid(2.0, 1.6, 0.0)  # the block is in it
+    on_it = cspace_with_blocks(ctx, start, (2.0, 1.65, 0.0))
+    assert on_it is None or on_it.valid(2.0, 1.65, 0.0)
+
+
 DRIVE_ON_AFTER_A_BLOCK = """
 mission: drive on after a block
 robot: rss2015

@@ -63,6 +63,9 @@ class ApproachBlockArgs(ApproachArgs):
     slow_within: float = arg(
         0.08, unit="m", description="once aligned, creep from this far short of the jaws (by the pose estimate)", ge=0
     )
+    overshoot: float = arg(
+        0.15, unit="m", description="once aligned, give up this far past where the block should meet the jaws", gt=0
+    )
 
 
 @register
@@ -71,8 +74,8 @@ class ApproachBlock(Leaf):
     approaching slowly) and Block Aligned (straight on, the block now below the camera's view, at the
     approach speed by the pose estimate and then creeping, until the gripper's bump switch closes). Runs;
     succeeds on the switch; fails when the block is lost from view before it was aligned, when a
-    front bumper closes first, or when driving on would hit a tower released beside the block. Put
-    a timeout round it."""
+    front bumper closes first, when it drove `overshoot` past where the block should have met the
+    jaws, or when driving on would hit a tower released beside the block. Put a timeout round it."""
 
     kind = "ApproachBlock"
     Args = ApproachBlockArgs
@@ -91,6 +94,7 @@ class ApproachBlock(Leaf):
         self.ahead = 0.0  # the block's distance ahead when last seen (m)
         self.aligned_at: tuple[float, float] | None = None  # where the robot was when it aligned
         self.to_jaws = 0.0  # the block's distance ahead of the open jaws then (m)
+        self.blind = 0.0  # metres driven since it aligned, by the drive's commands
 
     def _tower_ahead(self, distance: float) -> bool:
         pose = self.read("pose")
@@ -123,6 +127,10 @@ class ApproachBlock(Leaf):
             stop(ctx)  # servoing on would push the base's corner into a tower standing by the block
             return Status.FAILURE
         if self.aligned:
+            self.blind += driving(ctx).commanded[0] * dt
+            if self.blind > self.to_jaws + self.args.overshoot:  # no block met the jaws: pushed aside, or none
+                stop(ctx)
+                return Status.FAILURE
             drive(ctx, self._blind_speed(), 0.0)
             return Status.RUNNING
         frame = ctx.read("camera")

@@ -89,13 +89,18 @@ def cspace_with_blocks(
     ctx: RunContext, pose, goal=None, keep_clear: float = 0.22, goal_clear: float = 0.35
 ) -> CSpace | None:
     """The robot's map with the loose blocks it remembers drawn in as obstacles, or None when it
-    remembers none. Left out: those within `keep_clear` of the robot (it may be touching them) and
-    those within `goal_clear` of the goal (the base's corners and the hopper reach 0.27 m from its
-    centre), so that blocks round the goal never make it unreachable."""
+    remembers none. Left out: those within `keep_clear` of the robot (it may be touching them) and,
+    when with them the goal pose itself collides, those within `goal_clear` of the goal (the base's
+    corners and the hopper reach 0.27 m from its centre), so that blocks round the goal never make
+    it unreachable."""
     keep_out = [(pose[0], pose[1], keep_clear)]
-    if goal is not None:
-        keep_out.append((goal[0], goal[1], goal_clear))
     squares = block_memory(ctx).obstacles(*keep_out)
+    if not squares:
+        return None
+    space = footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
+    if goal is None or space.valid(*goal):
+        return space
+    squares = block_memory(ctx).obstacles(*keep_out, (goal[0], goal[1], goal_clear))
     if not squares:
         return None
     return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
