@@ -24,7 +24,7 @@ def rounds_per_minute(jobs: list[Job], workers: int, reuse: bool) -> float:
         rows = batch.run_local(jobs, workers, lambda row: None)
     else:
         with ProcessPoolExecutor(
-            workers, mp_context=batch._SPAWN, max_tasks_per_child=1, initializer=batch._one_numba_thread
+            workers, mp_context=batch._SPAWN, max_tasks_per_child=1, initializer=batch._one_thread_per_worker
         ) as pool:
             rows = list(pool.map(run_job, jobs))
     elapsed = time.perf_counter() - start

@@ -169,13 +169,16 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
-def _one_numba_thread() -> None:
-    """Each worker's compiled kernels run on one thread: with a worker per core, numba's own threads
-    would only fight over the cores (two workers on two cores ran a round in 66 s with them, 25 s
-    without, with the same results)."""
+def _one_thread_per_worker() -> None:
+    """Each worker's compiled kernels and OpenCV calls run on one thread: with a worker per core,
+    their own threads would only fight over the cores (two workers on two cores ran a round in 66 s
+    with numba's, 25 s without, with the same results; OpenCV's cost another 4%, and a round traced
+    with them and without agrees at every tick)."""
+    import cv2
     import numba
 
     numba.set_num_threads(1)
+    cv2.setNumThreads(1)
 
 
 _SPAWN = multiprocessing.get_context("spawn")  # a forked worker inherits numba's and OMPL's threads, and crashes
@@ -191,7 +194,7 @@ def run_local(jobs: list[Job], workers: int, on_done: Callable[[dict], None]) ->
     rows = []
     chunk = max(1, workers) * ROUNDS_PER_WORKER
     for first in range(0, len(jobs), chunk):
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_SPAWN, initializer=_one_numba_thread) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_SPAWN, initializer=_one_thread_per_worker) as pool:
             futures = [pool.submit(run_job, job) for job in jobs[first : first + chunk]]
             try:
                 for future in as_completed(futures):
