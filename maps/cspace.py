@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..common.lazy_jit import LazyKernel, lazy_njit
+from ..common.lazy_jit import LazyKernel, compiled_for, lazy_njit
 from .grid import OccupancyGrid
 
 Pose = tuple[float, float, float]
@@ -132,8 +132,8 @@ class CSpace:
         """For a planner's motion validator: whether every pose OMPL's discrete validator would check
         between two SE(2) states (`nd` its segment count) is `valid`; one compiled call a motion."""
         g = self.grid
-        kernel = _se2_motion_valid.compile() if isinstance(_se2_motion_valid, LazyKernel) else _se2_motion_valid
         args = (g.distance, g.occupied, g.x0, g.y0, 1.0 / g.resolution, self._ox, self._oy, self.inner, self.outer)
+        kernel = compiled_for(_se2_motion_valid, *args, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1)  # OMPL's floats, an int
 
         def check(a: Any, b: Any, nd: int) -> bool:
             return kernel(*args, a.getX(), a.getY(), a.getYaw(), b.getX(), b.getY(), b.getYaw(), nd)

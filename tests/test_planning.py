@@ -439,3 +439,32 @@ def test_after_the_warm_up_a_round_compiles_no_kernel_of_the_robots_skills():
     )
     robot_side, sim_geometry = ("shelterbot.behaviours", "shelterbot.maps"), ("shelterbot.maps.segments",)
     assert compiled_in_a_round(setup, robot_side, sim_geometry, duration=60) == []
+
+
+def test_the_motion_checker_gives_the_kernels_own_answers():
+    """OMPL asks the motion checker hundreds of thousands of times a round; it calls the compiled
+    kernel without numba's dispatcher, and must answer as the dispatcher does."""
+    from ompl import base as ob
+
+    from shelterbot.maps import cspace as cspace_module
+
+    arena, _ = load_map()
+    space = CSpace(OccupancyGrid.from_map(arena, include_hidden=False), SIDE)
+    check = space.motion_checker()
+    g = space.grid
+    args = (g.distance, g.occupied, g.x0, g.y0, 1.0 / g.resolution, space._ox, space._oy, space.inner, space.outer)
+    se2 = ob.SE2StateSpace()
+    a, b = se2.allocState(), se2.allocState()
+    rng = np.random.default_rng(7)
+    answers = []
+    for _ in range(400):
+        pa, pb = rng.uniform([0.2, 0.2, -3.1], [4.0, 2.8, 3.1], (2, 3))
+        for state, pose in ((a, pa), (b, pb)):
+            state.setX(float(pose[0]))
+            state.setY(float(pose[1]))
+            state.setYaw(float(pose[2]))
+        nd = int(rng.integers(1, 40))
+        expected = cspace_module._se2_motion_valid(*args, *map(float, pa), *map(float, pb), nd)
+        assert check(a, b, nd) == expected
+        answers.append(expected)
+    assert 0 < sum(answers) < len(answers)  # both answers were asked for
