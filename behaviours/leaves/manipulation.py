@@ -127,7 +127,7 @@ class ApproachBlock(Leaf):
             stop(ctx)  # servoing on would push the base's corner into a tower standing by the block
             return Status.FAILURE
         if self.aligned:
-            self.blind += driving(ctx).commanded[0] * dt
+            self.blind += driving(ctx).driven(dt)
             if self.blind > self.to_jaws + self.args.overshoot:  # no block met the jaws: pushed aside, or none
                 stop(ctx)
                 return Status.FAILURE
@@ -441,7 +441,7 @@ class DriveOverBlock(ApproachBlock):
         """Count the creep; fail once it went past where the block was when it came near (the channel
         should have taken it by then: what was followed was no block, or the block was pushed aside)."""
         if self.aligned:
-            self.crept += driving(self.ctx).commanded[0] * dt
+            self.crept += driving(self.ctx).driven(dt)
         if self.near_at is not None and self.crept > self.near_at + self.args.overshoot:
             stop(self.ctx)
             return Status.FAILURE

@@ -93,17 +93,15 @@ def cspace_with_blocks(
     when with them the goal pose itself collides, those within `goal_clear` of the goal (the base's
     corners and the hopper reach 0.27 m from its centre), so that blocks round the goal never make
     it unreachable."""
-    keep_out = [(pose[0], pose[1], keep_clear)]
-    squares = block_memory(ctx).obstacles(*keep_out)
-    if not squares:
-        return None
-    space = footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
-    if goal is None or space.valid(*goal):
+
+    def with_blocks(*keep_out: tuple[float, float, float]) -> CSpace | None:
+        squares = block_memory(ctx).obstacles((pose[0], pose[1], keep_clear), *keep_out)
+        return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares)) if squares else None
+
+    space = with_blocks()
+    if space is None or goal is None or space.valid(*goal):
         return space
-    squares = block_memory(ctx).obstacles(*keep_out, (goal[0], goal[1], goal_clear))
-    if not squares:
-        return None
-    return footprint_cspace(ctx, robot_map(ctx).grid.with_polygons(squares))
+    return with_blocks((goal[0], goal[1], goal_clear))
 
 
 def reachable(ctx: RunContext, pose) -> object:

@@ -22,3 +22,7 @@ class DriveSkill:
     def stop(self) -> None:
         self.drive.stop()
         self.commanded = (0.0, 0.0)
+
+    def driven(self, dt: float) -> float:
+        """Metres forward the last command drives in `dt` seconds (by the command, not the wheels)."""
+        return self.commanded[0] * dt
