@@ -48,8 +48,8 @@ def lazy_njit(**options: Any) -> Callable[[Callable], LazyKernel]:
 
 def compiled_for(kernel: Any, *args: Any) -> Callable:
     """The compiled function of a (lazy) numba kernel for the types of `args`, compiled now if need
-    be. Calling it skips the dispatcher's type resolution (about 1 us a call): give it arguments of
-    exactly these types only."""
+    be. Calling it skips the dispatcher's type resolution (0.3-1 us a call, measured): give it
+    arguments of exactly these types only."""
     dispatcher = kernel.compile() if isinstance(kernel, LazyKernel) else kernel
     signature = tuple(dispatcher.typeof_pyval(a) for a in args)
     return dispatcher.compile(signature)

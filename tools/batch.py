@@ -172,8 +172,8 @@ def run_job(job: Job) -> dict[str, Any]:
 def _one_thread_per_worker() -> None:
     """Each worker's compiled kernels and OpenCV calls run on one thread: with a worker per core,
     their own threads would only fight over the cores (two workers on two cores ran a round in 66 s
-    with numba's, 25 s without, with the same results; OpenCV's cost another 4%, and a round traced
-    with them and without agrees at every tick)."""
+    with numba's, 25 s without, with the same results; OpenCV's cost 2-6% in two paired rounds, and a
+    round traced with them and without agrees at every tick)."""
     import cv2
     import numba
 
